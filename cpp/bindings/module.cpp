@@ -156,14 +156,51 @@ PYBIND11_MODULE(_core, m) {
       .value("point_in_plane", mb::JointType::PointInPlane)
       .value("fixed", mb::JointType::Fixed)
       .value("prismatic", mb::JointType::Prismatic)
-      .value("prescribed", mb::JointType::Prescribed);
+      .value("prescribed", mb::JointType::Prescribed)
+      .value("driven", mb::JointType::Driven);
   m.attr("GROUND") = mb::kGround;
   py::class_<mb::Marker>(m, "Marker")
       .def(py::init<>())
-      .def(py::init([](int body, std::array<double, 3> s) { return mb::Marker{body, s}; }),
-           py::arg("body"), py::arg("s"))
+      .def(py::init([](int body, std::array<double, 3> s, int node) { return mb::Marker{body, s, node}; }),
+           py::arg("body"), py::arg("s") = std::array<double, 3>{0, 0, 0}, py::arg("node") = -1)
       .def_readwrite("body", &mb::Marker::body)
-      .def_readwrite("s", &mb::Marker::s);
+      .def_readwrite("s", &mb::Marker::s)
+      .def_readwrite("node", &mb::Marker::node);
+  py::class_<mb::FlexibleData>(m, "FlexibleData")
+      .def(py::init<>())
+      .def(py::init([](int nf, const Vec& pm, const Vec& px, const Vec& pphi, const Vec& nx,
+                       const Vec& nphi, const Vec& npsi, const Vec& ninertia, const Vec& K,
+                       const Vec& D) {
+        // arrays as built by pcsim.flexible: shapes (np,), (np,3), (np,3,nf), (nn,3),
+        // (nn,3,nf), (nn,3,nf), (nn,3,3), (nf,nf), (nf,nf); checked by add_body
+        mb::FlexibleData f;
+        f.n_modes = nf;
+        auto flat = [](const Vec& a) { return std::vector<double>(a.data(), a.data() + a.size()); };
+        auto v3 = [](const Vec& a) {
+          std::vector<mb::V3<double>> v(a.size() / 3);
+          for (size_t k = 0; k < v.size(); ++k) v[k] = {a.data()[3 * k], a.data()[3 * k + 1], a.data()[3 * k + 2]};
+          return v;
+        };
+        f.point_mass = flat(pm);
+        f.point_x = v3(px);
+        f.point_phi = flat(pphi);
+        f.node_x = v3(nx);
+        f.node_phi = flat(nphi);
+        f.node_psi = flat(npsi);
+        f.node_inertia.resize(ninertia.size() / 9);
+        for (size_t k = 0; k < f.node_inertia.size(); ++k)
+          std::copy(ninertia.data() + 9 * k, ninertia.data() + 9 * k + 9, f.node_inertia[k].begin());
+        f.stiffness = flat(K);
+        f.damping = flat(D);
+        return f;
+      }), py::arg("n_modes"), py::arg("point_mass"), py::arg("point_x"), py::arg("point_phi"),
+          py::arg("node_x"), py::arg("node_phi"), py::arg("node_psi"), py::arg("node_inertia"),
+          py::arg("stiffness"), py::arg("damping"))
+      .def_readwrite("n_modes", &mb::FlexibleData::n_modes)
+      .def_readwrite("q0", &mb::FlexibleData::q0)
+      .def_readwrite("u0", &mb::FlexibleData::u0)
+      .def_property_readonly("n_points", [](const mb::FlexibleData& f) { return f.point_mass.size(); })
+      .def_property_readonly("n_nodes", [](const mb::FlexibleData& f) { return f.node_x.size(); });
   py::class_<mb::BodyParams>(m, "BodyParams")
       .def(py::init<>())
       .def_readwrite("name", &mb::BodyParams::name)
@@ -172,7 +209,14 @@ PYBIND11_MODULE(_core, m) {
       .def_readwrite("r0", &mb::BodyParams::r0)
       .def_readwrite("p0", &mb::BodyParams::p0)
       .def_readwrite("v0", &mb::BodyParams::v0)
-      .def_readwrite("w0", &mb::BodyParams::w0);
+      .def_readwrite("w0", &mb::BodyParams::w0)
+      .def_readwrite("flex", &mb::BodyParams::flex);
+  py::class_<mb::SensorParams>(m, "SensorParams")
+      .def(py::init<>())
+      .def(py::init([](std::string name, const mb::Marker& at) { return mb::SensorParams{std::move(name), at}; }),
+           py::arg("name"), py::arg("at"))
+      .def_readwrite("name", &mb::SensorParams::name)
+      .def_readwrite("at", &mb::SensorParams::at);
   py::class_<mb::JointParams>(m, "JointParams")
       .def(py::init<>())
       .def_readwrite("name", &mb::JointParams::name)
@@ -184,7 +228,9 @@ PYBIND11_MODULE(_core, m) {
       .def_readwrite("rel_orientation", &mb::JointParams::rel_orientation)
       .def_readwrite("amplitude", &mb::JointParams::amplitude)
       .def_readwrite("frequency", &mb::JointParams::frequency)
-      .def_readwrite("phase", &mb::JointParams::phase);
+      .def_readwrite("phase", &mb::JointParams::phase)
+      .def_readwrite("offset", &mb::JointParams::offset)
+      .def_readwrite("speed", &mb::JointParams::speed);
   py::class_<mb::ForceParams>(m, "ForceParams")
       .def(py::init<>())
       .def_readwrite("name", &mb::ForceParams::name)
@@ -202,8 +248,27 @@ PYBIND11_MODULE(_core, m) {
       .def("add_force", &mb::MultibodySystem::add_force)
       .def_property_readonly("n_bodies", &mb::MultibodySystem::n_bodies)
       .def_property_readonly("n_constraints", &mb::MultibodySystem::n_constraints)
+      .def("add_sensor", &mb::MultibodySystem::add_sensor)
       .def("q_index", &mb::MultibodySystem::q_index)
-      .def("u_index", &mb::MultibodySystem::u_index);
+      .def("u_index", &mb::MultibodySystem::u_index)
+      .def("n_modes", &mb::MultibodySystem::n_modes)
+      .def("mass_matrix", [](const mb::MultibodySystem& s, int b, const Vec& y) {
+        const Index n = s.offset() + s.size();
+        if (y.ndim() != 1 || y.shape(0) < n) throw py::value_error("y: too short for this system");
+        const std::vector<double> M = s.mass_matrix(b, y.data());
+        const py::ssize_t k = 6 + s.n_modes(b);
+        py::array_t<double> a({k, k});
+        std::copy(M.begin(), M.end(), a.mutable_data());
+        return a;
+      }, "generalized mass matrix [v (world), w (body), modal] of body b at the model state y")
+      .def("kinetic_energy", [](const mb::MultibodySystem& s, const Vec& y) {
+        if (y.ndim() != 1 || y.shape(0) < s.offset() + s.size()) throw py::value_error("y: too short");
+        return s.kinetic_energy(y.data());
+      })
+      .def("constraint_violation", [](const mb::MultibodySystem& s, const Vec& y) {
+        if (y.ndim() != 1 || y.shape(0) < s.offset() + s.size()) throw py::value_error("y: too short");
+        return s.constraint_violation(y.data());
+      });
   py::class_<mb::MarkerContact>(m, "MarkerContact");
 
   py::class_<Model>(m, "Model")

@@ -9,7 +9,9 @@
 namespace pcsim::mb {
 
 namespace {
-constexpr int kMaxLocal = 38;  // largest element: a joint between two bodies, 6 constraints
+// largest element: a 6-row joint between two bodies with kMaxModes modes each
+constexpr int kMaxBlock = 13 + 2 * kMaxModes;
+constexpr int kMaxLocal = 2 * kMaxBlock + 12;
 using AD = ad::Dual<double, kMaxLocal>;
 
 int n_rows(JointType t) {
@@ -20,6 +22,7 @@ int n_rows(JointType t) {
     case JointType::Fixed: return 6;
     case JointType::Prismatic: return 5;
     case JointType::Prescribed: return 6;
+    case JointType::Driven: return 1;
   }
   return 0;
 }
@@ -39,13 +42,156 @@ V3<double> unit(const V3<double>& v, const char* what) {
   return scale(1.0 / n, v);
 }
 
-// Kinematics of a body (or the ground) in scalar T.
+using M3d = M3<double>;
+M3d zero3() { return M3d{{{0, 0, 0}, {0, 0, 0}, {0, 0, 0}}}; }
+// sum of m a x b over points, from E = sum m a b^T
+V3<double> cross_sum(const M3d& E) {
+  return {E[1][2] - E[2][1], E[2][0] - E[0][2], E[0][1] - E[1][0]};
+}
+
+// Inertia shape integrals of one body (Shabana ch. 5), computed once. Sums over the mass
+// points (translation) and over the nodes' rotary inertia:
+//   m, Sx = sum m x, Sbar_j = sum m phi_j, Exx = sum m x x^T, Exp_j = sum m x phi_j^T,
+//   Epp_jl = sum m phi_j phi_l^T, Jrot = sum I_n, IPsi_j = sum I_n psi_j,
+//   Mff_jl = tr Epp_jl + sum psi_j^T I_n psi_l (the modal mass).
+struct Invariants {
+  int nf = 0;
+  double m = 0;
+  V3<double> Sx{0, 0, 0};
+  std::vector<V3<double>> Sbar, IPsi;
+  M3d Exx = zero3(), Jrot = zero3();
+  std::vector<M3d> Exp, Epp;          // Epp[j * nf + l]
+  std::vector<V3<double>> csEpp;      // cross_sum(Epp[l * nf + j]) at [l * nf + j]
+  std::vector<double> Mff, K, D;      // nf x nf
+};
+
+Invariants invariants(const BodyParams& b) {
+  Invariants I;
+  const FlexibleData& f = b.flex;
+  const int nf = I.nf = f.n_modes;
+  I.Sbar.assign(nf, {0, 0, 0});
+  I.IPsi.assign(nf, {0, 0, 0});
+  I.Exp.assign(nf, zero3());
+  I.Epp.assign(nf * nf, zero3());
+  I.csEpp.assign(nf * nf, {0, 0, 0});
+  I.Mff.assign(nf * nf, 0.0);
+  if (f.empty()) {  // rigid body given by mass and inertia about its centre of mass
+    I.m = b.mass;
+    for (int i = 0; i < 3; ++i)
+      for (int k = 0; k < 3; ++k) I.Jrot[i][k] = b.inertia[3 * i + k];
+    return I;
+  }
+  auto phi = [&](const std::vector<double>& v, size_t n, int i, int j) { return v[(n * 3 + i) * nf + j]; };
+  for (size_t n = 0; n < f.point_mass.size(); ++n) {
+    const double m = f.point_mass[n];
+    const V3<double>& x = f.point_x[n];
+    I.m += m;
+    for (int i = 0; i < 3; ++i) {
+      I.Sx[i] += m * x[i];
+      for (int k = 0; k < 3; ++k) I.Exx[i][k] += m * x[i] * x[k];
+    }
+    for (int j = 0; j < nf; ++j)
+      for (int i = 0; i < 3; ++i) {
+        I.Sbar[j][i] += m * phi(f.point_phi, n, i, j);
+        for (int k = 0; k < 3; ++k) I.Exp[j][i][k] += m * x[i] * phi(f.point_phi, n, k, j);
+        for (int l = 0; l < nf; ++l)
+          for (int k = 0; k < 3; ++k)
+            I.Epp[j * nf + l][i][k] += m * phi(f.point_phi, n, i, j) * phi(f.point_phi, n, k, l);
+      }
+  }
+  for (size_t n = 0; n < f.node_x.size(); ++n) {
+    const auto& In = f.node_inertia[n];
+    for (int i = 0; i < 3; ++i)
+      for (int k = 0; k < 3; ++k) I.Jrot[i][k] += In[3 * i + k];
+    for (int j = 0; j < nf; ++j)
+      for (int i = 0; i < 3; ++i)
+        for (int k = 0; k < 3; ++k) {
+          I.IPsi[j][i] += In[3 * i + k] * phi(f.node_psi, n, k, j);
+          for (int l = 0; l < nf; ++l)
+            I.Mff[j * nf + l] += phi(f.node_psi, n, i, j) * In[3 * i + k] * phi(f.node_psi, n, k, l);
+        }
+  }
+  for (int j = 0; j < nf; ++j)
+    for (int l = 0; l < nf; ++l) {
+      const M3d& E = I.Epp[j * nf + l];
+      I.Mff[j * nf + l] += E[0][0] + E[1][1] + E[2][2];
+      I.csEpp[j * nf + l] = cross_sum(E);
+    }
+  I.K = f.stiffness;
+  I.D = f.damping;
+  return I;
+}
+
+// Kinematic state of a body block in scalar T: q = [r, p, q_f], u = [v, w, u_f].
 template <class T>
 struct Pose {
+  bool moving = false;
+  int nf = 0;
   V3<T> r{T(0.0), T(0.0), T(0.0)};
   V4<T> p{T(1.0), T(0.0), T(0.0), T(0.0)};
   M3<T> A = rotation(V4<T>{T(1.0), T(0.0), T(0.0), T(0.0)});
+  const T* qf = nullptr;
 };
+
+template <class T>
+Pose<T> pose_of(bool moving, int nf, const T* q) {
+  Pose<T> ps;
+  ps.moving = moving;
+  ps.nf = nf;
+  if (moving) {
+    ps.r = {q[0], q[1], q[2]};
+    ps.p = {q[3], q[4], q[5], q[6]};
+    ps.A = rotation(ps.p);
+    ps.qf = q + 7;
+  }
+  return ps;
+}
+
+// A marker on a (possibly flexible) body: its position in the body frame s(q_f), the modal
+// shapes of that position (phi) and of its small rotation (psi), each [3][nf].
+struct MarkerShape {
+  V3<double> s0{0, 0, 0};
+  std::vector<double> phi, psi;
+};
+
+MarkerShape marker_shape(const BodyParams* b, const Marker& m) {
+  MarkerShape ms;
+  ms.s0 = m.s;
+  if (b == nullptr || m.node < 0) return ms;
+  const FlexibleData& f = b->flex;
+  if (m.node >= static_cast<int>(f.node_x.size()))
+    throw std::invalid_argument("body '" + b->name + "': marker node " + std::to_string(m.node) +
+                                " does not exist (" + std::to_string(f.node_x.size()) + " nodes)");
+  const int nf = f.n_modes;
+  ms.s0 = f.node_x[m.node];
+  ms.phi.assign(f.node_phi.begin() + m.node * 3 * nf, f.node_phi.begin() + (m.node + 1) * 3 * nf);
+  ms.psi.assign(f.node_psi.begin() + m.node * 3 * nf, f.node_psi.begin() + (m.node + 1) * 3 * nf);
+  return ms;
+}
+
+template <class T>
+V3<T> shape_times(const std::vector<double>& sh, int nf, const T* q) {
+  V3<T> v{T(0.0), T(0.0), T(0.0)};
+  if (sh.empty()) return v;
+  for (int i = 0; i < 3; ++i)
+    for (int j = 0; j < nf; ++j) v[i] = v[i] + T(sh[i * nf + j]) * q[j];
+  return v;
+}
+
+// Marker position in the body frame and the world direction of a body-frame vector h at the
+// marker (rotated by the body and the marker's small elastic rotation).
+template <class T>
+V3<T> marker_s(const MarkerShape& ms, const Pose<T>& b) {
+  V3<T> s = cast3<T>(ms.s0);
+  if (b.moving && b.nf) s = add(s, shape_times(ms.phi, b.nf, b.qf));
+  return s;
+}
+template <class T>
+V3<T> marker_dir(const MarkerShape& ms, const Pose<T>& b, const V3<double>& h) {
+  V3<T> hh = cast3<T>(h);
+  if (b.moving && b.nf && !ms.psi.empty()) hh = add(hh, cross(shape_times(ms.psi, b.nf, b.qf), hh));
+  return mul(b.A, hh);
+}
 
 }  // namespace
 
@@ -70,61 +216,131 @@ class ElementT : public Element {
   }
 };
 
-// Newton-Euler equations of one body, its kinematic rows and its Euler normalisation.
-// Local unknowns: q (7), u (6), mu_n (1).
+template <class S>
+M3<S> cast33(const M3d& M) {
+  M3<S> R;
+  for (int i = 0; i < 3; ++i)
+    for (int k = 0; k < 3; ++k) R[i][k] = S(M[i][k]);
+  return R;
+}
+template <class S>
+M3<S> transpose(const M3<S>& M) {
+  M3<S> R;
+  for (int i = 0; i < 3; ++i)
+    for (int k = 0; k < 3; ++k) R[i][k] = M[k][i];
+  return R;
+}
+
+// Generalized inertia forces of one body from its invariants: [F_v (world); F_w (body);
+// F_f (modal)] for accelerations (vd, wd, ufd) and velocities (v, w, uf) at q; the kinetic
+// energy is 1/2 u^T M(q) u with M the derivative of these with respect to the accelerations.
+template <class S>
+void inertia_forces(const Invariants& I, const M3<S>& A, const S* qf, const V3<S>& w,
+                    const S* uf, const V3<S>& vd, const V3<S>& wd, const S* ufd, const V3<S>& g,
+                    S* F) {
+  const int nf = I.nf;
+  const V3<S> a0 = mul_t(A, vd), gb = mul_t(A, g);
+  V3<S> Sv = cast3<S>(I.Sx), Sbu{S(0.0), S(0.0), S(0.0)}, Sbud = Sbu, IPsiU = Sbu;
+  M3<S> Ess = cast33<S>(I.Exx), P = cast33<S>(zero3());
+  std::array<M3<S>, kMaxModes> G;
+  for (int j = 0; j < nf; ++j) {
+    Sv = add(Sv, scale(qf[j], cast3<S>(I.Sbar[j])));
+    Sbu = add(Sbu, scale(uf[j], cast3<S>(I.Sbar[j])));
+    Sbud = add(Sbud, scale(ufd[j], cast3<S>(I.Sbar[j])));
+    IPsiU = add(IPsiU, scale(uf[j], cast3<S>(I.IPsi[j])));
+    G[j] = cast33<S>(I.Exp[j]);  // G_j = sum m s phi_j^T = Exp_j + sum_l q_l Epp_lj
+    for (int l = 0; l < nf; ++l)
+      for (int a = 0; a < 3; ++a)
+        for (int c = 0; c < 3; ++c) G[j][a][c] = G[j][a][c] + qf[l] * S(I.Epp[l * nf + j][a][c]);
+  }
+  for (int j = 0; j < nf; ++j)
+    for (int a = 0; a < 3; ++a)
+      for (int c = 0; c < 3; ++c) {
+        Ess[a][c] = Ess[a][c] + qf[j] * (S(I.Exp[j][a][c]) + G[j][c][a]);
+        P[a][c] = P[a][c] + uf[j] * G[j][c][a];
+      }
+  const S trE = Ess[0][0] + Ess[1][1] + Ess[2][2];
+  M3<S> J;
+  for (int a = 0; a < 3; ++a)
+    for (int c = 0; c < 3; ++c) J[a][c] = (a == c ? trE : S(0.0)) - Ess[a][c] + S(I.Jrot[a][c]);
+  std::array<V3<S>, kMaxModes> Ib;  // sum m s x phi_j, plus the rotary sum I_n psi_j
+  for (int j = 0; j < nf; ++j) {
+    const V3<S> cs{G[j][1][2] - G[j][2][1], G[j][2][0] - G[j][0][2], G[j][0][1] - G[j][1][0]};
+    Ib[j] = add(cs, cast3<S>(I.IPsi[j]));
+  }
+  const S m(I.m);
+  // F_v = A [m a0 + wd x S + Sbar ufd + w x (w x S) + 2 w x Sbar uf - m g_b]
+  V3<S> Fb = add(scale(m, sub(a0, gb)), add(cross(wd, Sv), Sbud));
+  Fb = add(Fb, add(cross(w, cross(w, Sv)), scale(S(2.0), cross(w, Sbu))));
+  const V3<S> Fv = mul(A, Fb);
+  // F_w = S x (a0 - g_b) + J wd + sum Ib_j ufd_j + w x (J w) + 2 (w tr P - P w) + w x IPsi uf
+  V3<S> Fw = add(cross(Sv, sub(a0, gb)), mul(J, wd));
+  for (int j = 0; j < nf; ++j) Fw = add(Fw, scale(ufd[j], Ib[j]));
+  const S trP = P[0][0] + P[1][1] + P[2][2];
+  Fw = add(Fw, cross(w, mul(J, w)));
+  Fw = add(Fw, scale(S(2.0), sub(scale(trP, w), mul(P, w))));
+  Fw = add(Fw, cross(w, IPsiU));
+  for (int k = 0; k < 3; ++k) F[k] = Fv[k], F[3 + k] = Fw[k];
+  // F_f_j = Sbar_j.(a0 - g_b) + Ib_j.wd + Mff ufd + w^T G_j w - |w|^2 tr G_j
+  //         + 2 w . sum_l uf_l (sum m phi_l x phi_j) + K q + D uf
+  const S ww = dot(w, w);
+  for (int j = 0; j < nf; ++j) {
+    S f = dot(cast3<S>(I.Sbar[j]), sub(a0, gb)) + dot(Ib[j], wd);
+    f = f + dot(w, mul(G[j], w)) - ww * (G[j][0][0] + G[j][1][1] + G[j][2][2]);
+    V3<S> c{S(0.0), S(0.0), S(0.0)};
+    for (int l = 0; l < nf; ++l) {
+      f = f + S(I.Mff[j * nf + l]) * ufd[l] + S(I.K[j * nf + l]) * qf[l] + S(I.D[j * nf + l]) * uf[l];
+      c = add(c, scale(uf[l], cast3<S>(I.csEpp[l * nf + j])));
+    }
+    F[6 + j] = f + S(2.0) * dot(w, c);
+  }
+}
+
+// Equations of one body: kinematic rows, its Newton-Euler (and modal) equations and its
+// Euler normalisation. Local unknowns: q (7 + nf), u (6 + nf), mu_n (1).
 class BodyElement : public ElementT<BodyElement> {
  public:
-  BodyElement(const BodyParams& b, const V3<double>& g) : b_(b), g_(g) {}
+  BodyElement(const BodyParams& b, const V3<double>& g) : I_(invariants(b)), g_(g) {}
   template <class S>
   void run(double, const S* y, const S* yp, S* r) const {
+    const int nf = I_.nf, U = 7 + nf;
     const V4<S> p{y[3], y[4], y[5], y[6]};
-    const V3<S> w{y[10], y[11], y[12]};
-    const S mun = y[13];
-    for (int k = 0; k < 3; ++k) r[k] = yp[k] - y[7 + k];
+    const V3<S> w{y[U + 3], y[U + 4], y[U + 5]};
+    const S mun = y[U + 6 + nf];
+    for (int k = 0; k < 3; ++k) r[k] = yp[k] - y[U + k];
     const V4<S> pd = p_dot(p, w);
     for (int k = 0; k < 4; ++k) r[3 + k] = yp[3 + k] - pd[k] + S(2.0) * p[k] * mun;
-    for (int k = 0; k < 3; ++k) r[7 + k] = S(b_.mass) * yp[7 + k] - S(b_.mass * g_[k]);
-    const auto& J = b_.inertia;
-    V3<S> Jw, Jwd;
-    for (int k = 0; k < 3; ++k) {
-      Jw[k] = S(J[3 * k]) * w[0] + S(J[3 * k + 1]) * w[1] + S(J[3 * k + 2]) * w[2];
-      Jwd[k] = S(J[3 * k]) * yp[10] + S(J[3 * k + 1]) * yp[11] + S(J[3 * k + 2]) * yp[12];
-    }
-    const V3<S> gyro = cross(w, Jw);
-    for (int k = 0; k < 3; ++k) r[10 + k] = Jwd[k] + gyro[k];
-    r[13] = p[0] * p[0] + p[1] * p[1] + p[2] * p[2] + p[3] * p[3] - S(1.0);
+    for (int j = 0; j < nf; ++j) r[7 + j] = yp[7 + j] - y[U + 6 + j];
+    inertia_forces(I_, rotation(p), y + 7, w, y + U + 6, V3<S>{yp[U], yp[U + 1], yp[U + 2]},
+                   V3<S>{yp[U + 3], yp[U + 4], yp[U + 5]}, yp + U + 6, cast3<S>(g_), r + U);
+    r[U + 6 + nf] = p[0] * p[0] + p[1] * p[1] + p[2] * p[2] + p[3] * p[3] - S(1.0);
   }
+  const Invariants& inv() const { return I_; }
 
  private:
-  BodyParams b_;
+  Invariants I_;
   V3<double> g_;
 };
 
-// Reads the pose of marker m's body from local unknowns at `at` (q then u), or the ground.
-template <class T>
-Pose<T> pose_of(bool moving, const T* q) {
-  Pose<T> ps;
-  if (moving) {
-    ps.r = {q[0], q[1], q[2]};
-    ps.p = {q[3], q[4], q[5], q[6]};
-    ps.A = rotation(ps.p);
-  }
-  return ps;
-}
-
 // Joint: position constraints Phi (m rows), their multipliers, and the reactions on both
-// bodies. Local unknowns: [q_i, u_i] if body i moves, [q_j, u_j] if body j moves, lambda (m),
+// bodies. Local unknowns: body i's block if it moves, body j's block if it moves, lambda (m),
 // mu (m).
 class JointElement : public ElementT<JointElement> {
  public:
-  explicit JointElement(const JointParams& jp) : jp_(jp), m_(n_rows(jp.type)) {
-    mi_ = jp.i.body != kGround;
-    mj_ = jp.j.body != kGround;
+  JointElement(const JointParams& jp, const BodyParams* bi, const BodyParams* bj)
+      : jp_(jp), m_(n_rows(jp.type)) {
+    mi_ = bi != nullptr;
+    mj_ = bj != nullptr;
+    nfi_ = mi_ ? bi->flex.n_modes : 0;
+    nfj_ = mj_ ? bj->flex.n_modes : 0;
+    si_ = marker_shape(bi, jp.i);
+    sj_ = marker_shape(bj, jp.j);
     if (jp.type == JointType::Revolute) {
       hi_ = unit(jp.axis_i, "revolute axis_i");
       perpendiculars(unit(jp.axis_j, "revolute axis_j"), fj_, gj_);
     }
     if (jp.type == JointType::PointInPlane) nj_ = unit(jp.axis_j, "point-in-plane normal");
+    if (jp.type == JointType::Driven) nj_ = unit(jp.axis_j, "driven axis");
     if (jp.type == JointType::Prismatic) perpendiculars(unit(jp.axis_j, "prismatic axis"), fj_, gj_);
     if (jp.type == JointType::Fixed || jp.type == JointType::Prismatic ||
         jp.type == JointType::Prescribed) {
@@ -135,25 +351,26 @@ class JointElement : public ElementT<JointElement> {
       for (int k = 0; k < 3; ++k) rel_[k] = {R[0][k], R[1][k], R[2][k]};
     }
   }
-  int n_local() const { return 13 * (mi_ + mj_) + 2 * m_; }
+  int bi() const { return mi_ ? 13 + 2 * nfi_ : 0; }
+  int bj() const { return mj_ ? 13 + 2 * nfj_ : 0; }
+  int n_local() const { return bi() + bj() + 2 * m_; }
 
   // Three conditions that fix the relative orientation (satisfied at the reference).
   template <class D>
-  void orientation(const Pose<D>& bi, const Pose<D>& bj, D* out) const {
-    const V3<D> ex{D(1.0), D(0.0), D(0.0)}, ey{D(0.0), D(1.0), D(0.0)}, ez{D(0.0), D(0.0), D(1.0)};
-    // body i's axes in the world and the reference directions of body j's relative frame
-    const V3<D> xi = mul(bi.A, ex), yi = mul(bi.A, ey), zi = mul(bi.A, ez);
-    const V3<D> yj = mul(bj.A, cast3<D>(rel_[1])), zj = mul(bj.A, cast3<D>(rel_[2])),
-                xj = mul(bj.A, cast3<D>(rel_[0]));
+  void orientation(const Pose<D>& pi, const Pose<D>& pj, D* out) const {
+    const V3<double> ex{1, 0, 0}, ey{0, 1, 0}, ez{0, 0, 1};
+    const V3<D> xi = marker_dir(si_, pi, ex), yi = marker_dir(si_, pi, ey), zi = marker_dir(si_, pi, ez);
+    const V3<D> yj = marker_dir(sj_, pj, rel_[1]), zj = marker_dir(sj_, pj, rel_[2]),
+                xj = marker_dir(sj_, pj, rel_[0]);
     out[0] = dot(xi, yj);
     out[1] = dot(yi, zj);
     out[2] = dot(zi, xj);
   }
 
   template <class D>
-  void phi(const Pose<D>& bi, const Pose<D>& bj, const D& t, D* out) const {
-    const V3<D> Pi = add(bi.r, mul(bi.A, cast3<D>(jp_.i.s)));
-    V3<D> Pj = add(bj.r, mul(bj.A, cast3<D>(jp_.j.s)));
+  void phi(const Pose<D>& pi, const Pose<D>& pj, const D& t, D* out) const {
+    const V3<D> Pi = add(pi.r, mul(pi.A, marker_s(si_, pi)));
+    V3<D> Pj = add(pj.r, mul(pj.A, marker_s(sj_, pj)));
     if (jp_.type == JointType::Prescribed)
       for (int k = 0; k < 3; ++k)
         Pj[k] = Pj[k] + D(jp_.amplitude[k]) *
@@ -165,77 +382,85 @@ class JointElement : public ElementT<JointElement> {
         break;
       case JointType::Revolute: {
         for (int k = 0; k < 3; ++k) out[k] = d[k];
-        const V3<D> h = mul(bi.A, cast3<D>(hi_));
-        out[3] = dot(h, mul(bj.A, cast3<D>(fj_)));
-        out[4] = dot(h, mul(bj.A, cast3<D>(gj_)));
+        const V3<D> h = marker_dir(si_, pi, hi_);
+        out[3] = dot(h, marker_dir(sj_, pj, fj_));
+        out[4] = dot(h, marker_dir(sj_, pj, gj_));
         break;
       }
       case JointType::PointInPlane:
-        out[0] = dot(mul(bj.A, cast3<D>(nj_)), d);
+        out[0] = dot(marker_dir(sj_, pj, nj_), d);
+        break;
+      case JointType::Driven:
+        out[0] = dot(marker_dir(sj_, pj, nj_), d) - D(jp_.offset) - D(jp_.speed) * t;
         break;
       case JointType::Fixed:
       case JointType::Prescribed:
         for (int k = 0; k < 3; ++k) out[k] = d[k];
-        orientation(bi, bj, out + 3);
+        orientation(pi, pj, out + 3);
         break;
       case JointType::Prismatic:
-        out[0] = dot(mul(bj.A, cast3<D>(fj_)), d);
-        out[1] = dot(mul(bj.A, cast3<D>(gj_)), d);
-        orientation(bi, bj, out + 2);
+        out[0] = dot(marker_dir(sj_, pj, fj_), d);
+        out[1] = dot(marker_dir(sj_, pj, gj_), d);
+        orientation(pi, pj, out + 2);
         break;
     }
   }
 
   template <class S>
   void run(double t, const S* y, const S*, S* r) const {
-    using D = ad::Dual<S, 15>;  // the 14 q's and t (for Phi_t of driven joints)
-    const int oi = 0, oj = mi_ ? 13 : 0, ol = 13 * (mi_ + mj_), om = ol + m_;
-    std::array<D, 7> qi, qj;
-    for (int k = 0; k < 7; ++k) {
-      if (mi_) qi[k] = D::variable(y[oi + k], k);
-      if (mj_) qj[k] = D::variable(y[oj + k], 7 + k);
-    }
+    // the q's of both bodies and t (for Phi_t of driven joints)
+    constexpr int kQ = 2 * (7 + kMaxModes) + 1;
+    using D = ad::Dual<S, kQ>;
+    const int nqi = mi_ ? 7 + nfi_ : 0, nqj = mj_ ? 7 + nfj_ : 0;
+    const int oi = 0, oj = bi(), ol = bi() + bj(), om = ol + m_, tvar = nqi + nqj;
+    std::array<D, 7 + kMaxModes> qi, qj;
+    for (int k = 0; k < nqi; ++k) qi[k] = D::variable(y[oi + k], k);
+    for (int k = 0; k < nqj; ++k) qj[k] = D::variable(y[oj + k], nqi + k);
     D ph[6];
-    phi(pose_of<D>(mi_, qi.data()), pose_of<D>(mj_, qj.data()), D::variable(S(t), 14), ph);
+    phi(pose_of<D>(mi_, nfi_, qi.data()), pose_of<D>(mj_, nfj_, qj.data()),
+        D::variable(S(t), tvar), ph);
     for (int k = 0; k < n_local(); ++k) r[k] = S(0.0);
-    // q' of each moving body, T(q) u = [v; p_dot(p, w)]
-    auto qdot = [&](int o) {
+    // q' of each moving body, T(q) u = [v; p_dot(p, w); u_f]
+    auto qdot = [&](int o, int nf, std::array<S, 7 + kMaxModes>& qd) {
+      const int U = o + 7 + nf;
       const V4<S> p{y[o + 3], y[o + 4], y[o + 5], y[o + 6]};
-      const V4<S> pd = p_dot(p, V3<S>{y[o + 10], y[o + 11], y[o + 12]});
-      return std::array<S, 7>{y[o + 7], y[o + 8], y[o + 9], pd[0], pd[1], pd[2], pd[3]};
+      const V4<S> pd = p_dot(p, V3<S>{y[U + 3], y[U + 4], y[U + 5]});
+      for (int k = 0; k < 3; ++k) qd[k] = y[U + k];
+      for (int k = 0; k < 4; ++k) qd[3 + k] = pd[k];
+      for (int j = 0; j < nf; ++j) qd[7 + j] = y[U + 6 + j];
     };
-    std::array<S, 7> qdi{}, qdj{};
-    if (mi_) qdi = qdot(oi);
-    if (mj_) qdj = qdot(oj);
+    std::array<S, 7 + kMaxModes> qdi{}, qdj{};
+    if (mi_) qdot(oi, nfi_, qdi);
+    if (mj_) qdot(oj, nfj_, qdj);
     for (int c = 0; c < m_; ++c) {
       const S mu = y[om + c];
-      S rate = ph[c].d[14];  // Phi_t
-      for (int k = 0; k < 7; ++k) {
-        if (mi_) {
-          r[oi + k] += ph[c].d[k] * mu;  // Phi_q^T mu on the q rows
-          rate += ph[c].d[k] * qdi[k];
-        }
-        if (mj_) {
-          r[oj + k] += ph[c].d[7 + k] * mu;
-          rate += ph[c].d[7 + k] * qdj[k];
-        }
+      S rate = ph[c].d[tvar];  // Phi_t
+      for (int k = 0; k < nqi; ++k) {
+        r[oi + k] += ph[c].d[k] * mu;  // Phi_q^T mu on the q rows
+        rate += ph[c].d[k] * qdi[k];
+      }
+      for (int k = 0; k < nqj; ++k) {
+        r[oj + k] += ph[c].d[nqi + k] * mu;
+        rate += ph[c].d[nqi + k] * qdj[k];
       }
       r[ol + c] = rate;      // velocity level: Phi_q T u
       r[om + c] = ph[c].v;   // position level
     }
-    // reactions (Phi_q T)^T lambda on the u rows: translational part as is, rotational part
-    // through 1/2 Lbar(p)
-    auto react = [&](int o, int shift) {
-      std::array<S, 7> g{};
+    // reactions (Phi_q T)^T lambda on the u rows: translational and modal parts as they are,
+    // rotational part through 1/2 Lbar(p)
+    auto react = [&](int o, int nf, int shift) {
+      std::array<S, 7 + kMaxModes> g{};
       for (int c = 0; c < m_; ++c)
-        for (int k = 0; k < 7; ++k) g[k] += ph[c].d[shift + k] * y[ol + c];
-      for (int k = 0; k < 3; ++k) r[o + 7 + k] += g[k];
+        for (int k = 0; k < 7 + nf; ++k) g[k] += ph[c].d[shift + k] * y[ol + c];
+      const int U = o + 7 + nf;
+      for (int k = 0; k < 3; ++k) r[U + k] += g[k];
       const V4<S> p{y[o + 3], y[o + 4], y[o + 5], y[o + 6]};
       const V3<S> tq = half_L(p, V4<S>{g[3], g[4], g[5], g[6]});
-      for (int k = 0; k < 3; ++k) r[o + 10 + k] += tq[k];
+      for (int k = 0; k < 3; ++k) r[U + 3 + k] += tq[k];
+      for (int j = 0; j < nf; ++j) r[U + 6 + j] += g[7 + j];
     };
-    if (mi_) react(oi, 0);
-    if (mj_) react(oj, 7);
+    if (mi_) react(oi, nfi_, 0);
+    if (mj_) react(oj, nfj_, nqi);
   }
 
   int rows() const { return m_; }
@@ -246,48 +471,79 @@ class JointElement : public ElementT<JointElement> {
   JointParams jp_;
   int m_;
   bool mi_ = false, mj_ = false;
+  int nfi_ = 0, nfj_ = 0;
+  MarkerShape si_, sj_;
   V3<double> hi_{}, fj_{}, gj_{}, nj_{};
   std::array<V3<double>, 3> rel_{};
 };
 
-// Force element on the u rows of one or two bodies. Local unknowns: [q_i, u_i], [q_j, u_j].
+// World position and velocity of a marker from a body block [q, u].
+template <class S>
+void marker_state(const MarkerShape& ms, bool moving, int nf, const S* blk, V3<S>& P, V3<S>& Pd,
+                  V3<S>& s, M3<S>& A) {
+  const Pose<S> b = pose_of<S>(moving, nf, blk);
+  s = marker_s(ms, b);
+  A = b.A;
+  P = add(b.r, mul(b.A, s));
+  Pd = {S(0.0), S(0.0), S(0.0)};
+  if (!moving) return;
+  const int U = 7 + nf;
+  const V3<S> w{blk[U + 3], blk[U + 4], blk[U + 5]};
+  V3<S> rel = cross(w, s);
+  if (nf) rel = add(rel, shape_times(ms.phi, nf, blk + U + 6));
+  Pd = add(V3<S>{blk[U], blk[U + 1], blk[U + 2]}, mul(b.A, rel));
+}
+
+// r[u rows of the block] -= generalized force of a world force F at the marker.
+template <class S>
+void apply_force(const MarkerShape& ms, int nf, const V3<S>& s, const M3<S>& A, const V3<S>& F,
+                 S* r_u) {
+  const V3<S> Fb = mul_t(A, F);
+  const V3<S> n = cross(s, Fb);  // body-frame moment about the frame origin
+  for (int k = 0; k < 3; ++k) r_u[k] -= F[k], r_u[3 + k] -= n[k];
+  if (ms.phi.empty()) return;
+  for (int j = 0; j < nf; ++j) {
+    S g(0.0);
+    for (int k = 0; k < 3; ++k) g = g + S(ms.phi[k * nf + j]) * Fb[k];
+    r_u[6 + j] -= g;
+  }
+}
+
+// Force element on the u rows of one or two bodies. Local unknowns: body i's block, body j's.
 class ForceElement : public ElementT<ForceElement> {
  public:
-  explicit ForceElement(const ForceParams& f) : f_(f) {
-    mi_ = f.i.body != kGround;
-    mj_ = f.j.body != kGround && !f.point_force;
+  ForceElement(const ForceParams& f, const BodyParams* bi, const BodyParams* bj) : f_(f) {
+    mi_ = bi != nullptr;
+    mj_ = bj != nullptr && !f.point_force;
+    nfi_ = mi_ ? bi->flex.n_modes : 0;
+    nfj_ = mj_ ? bj->flex.n_modes : 0;
+    si_ = marker_shape(bi, f.i);
+    sj_ = marker_shape(mj_ ? bj : nullptr, f.j);
   }
-  int n_local() const { return 13 * (mi_ + mj_); }
+  int bi() const { return mi_ ? 13 + 2 * nfi_ : 0; }
+  int bj() const { return mj_ ? 13 + 2 * nfj_ : 0; }
+  int n_local() const { return bi() + bj(); }
   template <class S>
   void run(double, const S* y, const S*, S* r) const {
     for (int k = 0; k < n_local(); ++k) r[k] = S(0.0);
-    const int oi = 0, oj = mi_ ? 13 : 0;
-    const Pose<S> bi = pose_of<S>(mi_, y + oi), bj = pose_of<S>(mj_, y + oj);
-    const V3<S> si = cast3<S>(f_.i.s), sj = cast3<S>(f_.j.s);
-    const V3<S> Pi = add(bi.r, mul(bi.A, si)), Pj = add(bj.r, mul(bj.A, sj));
-    auto vel = [&](bool moving, int o, const Pose<S>& b, const V3<S>& s) {
-      if (!moving) return V3<S>{S(0.0), S(0.0), S(0.0)};
-      const V3<S> w{y[o + 10], y[o + 11], y[o + 12]};
-      return add(V3<S>{y[o + 7], y[o + 8], y[o + 9]}, mul(b.A, cross(w, s)));
-    };
+    const int oi = 0, oj = bi();
+    V3<S> Pi, Pdi, sI, Pj, Pdj, sJ;
+    M3<S> Ai, Aj;
+    marker_state(si_, mi_, nfi_, y + oi, Pi, Pdi, sI, Ai);
+    marker_state(sj_, mj_, nfj_, y + oj, Pj, Pdj, sJ, Aj);
     V3<S> Fi;  // world force on marker i (the opposite acts on marker j)
     if (f_.point_force) {
       Fi = cast3<S>(f_.force);
     } else {
       const V3<S> d = sub(Pi, Pj);
-      const V3<S> dd = sub(vel(mi_, oi, bi, si), vel(mj_, oj, bj, sj));
+      const V3<S> dd = sub(Pdi, Pdj);
       const S l = sqrt(dot(d, d));
       const S ld = dot(d, dd) / l;
       const S f = S(f_.stiffness) * (l - S(f_.free_length)) + S(f_.damping) * ld + S(f_.preload);
       Fi = scale(-f / l, d);  // tension pulls i toward j
     }
-    auto apply = [&](int o, const Pose<S>& b, const V3<S>& s, const V3<S>& F) {
-      for (int k = 0; k < 3; ++k) r[o + 7 + k] -= F[k];
-      const V3<S> n = cross(s, mul_t(b.A, F));  // body-frame moment about the COM
-      for (int k = 0; k < 3; ++k) r[o + 10 + k] -= n[k];
-    };
-    if (mi_) apply(oi, bi, si, Fi);
-    if (mj_) apply(oj, bj, sj, scale(S(-1.0), Fi));
+    if (mi_) apply_force(si_, nfi_, sI, Ai, Fi, r + oi + 7 + nfi_);
+    if (mj_) apply_force(sj_, nfj_, sJ, Aj, scale(S(-1.0), Fi), r + oj + 7 + nfj_);
   }
   bool moving_i() const { return mi_; }
   bool moving_j() const { return mj_; }
@@ -295,7 +551,50 @@ class ForceElement : public ElementT<ForceElement> {
  private:
   ForceParams f_;
   bool mi_ = false, mj_ = false;
+  int nfi_ = 0, nfj_ = 0;
+  MarkerShape si_, sj_;
 };
+
+void check_flex(const BodyParams& b) {
+  const FlexibleData& f = b.flex;
+  const std::string who = "body '" + b.name + "': flex.";
+  const int nf = f.n_modes;
+  if (nf < 0 || nf > kMaxModes)
+    throw std::invalid_argument(who + "n_modes must be in [0, " + std::to_string(kMaxModes) + "]");
+  const size_t np = f.point_mass.size(), nn = f.node_x.size();
+  if (np == 0) throw std::invalid_argument(who + "point_mass: a flexible body needs mass points");
+  auto need = [&](size_t got, size_t want, const char* what) {
+    if (got != want)
+      throw std::invalid_argument(who + what + ": expected " + std::to_string(want) +
+                                  " values, got " + std::to_string(got));
+  };
+  need(f.point_x.size(), np, "point_x");
+  need(f.point_phi.size(), np * 3 * nf, "point_phi");
+  need(f.node_phi.size(), nn * 3 * nf, "node_phi");
+  need(f.node_psi.size(), nn * 3 * nf, "node_psi");
+  need(f.node_inertia.size(), nn, "node_inertia");
+  need(f.stiffness.size(), nf * nf, "stiffness");
+  need(f.damping.size(), nf * nf, "damping");
+  if (!f.q0.empty()) need(f.q0.size(), nf, "q0");
+  if (!f.u0.empty()) need(f.u0.size(), nf, "u0");
+  for (double m : f.point_mass)
+    if (!(m > 0) || !std::isfinite(m)) throw std::invalid_argument(who + "point_mass: must be > 0");
+  auto finite = [&](const std::vector<double>& v, const char* what) {
+    for (double x : v)
+      if (!std::isfinite(x)) throw std::invalid_argument(who + what + ": must be finite");
+  };
+  finite(f.point_phi, "point_phi");
+  finite(f.node_phi, "node_phi");
+  finite(f.node_psi, "node_psi");
+  finite(f.stiffness, "stiffness");
+  finite(f.damping, "damping");
+  for (auto& x : f.point_x) finite({x[0], x[1], x[2]}, "point_x");
+  for (auto& x : f.node_x) finite({x[0], x[1], x[2]}, "node_x");
+  for (auto& I : f.node_inertia) finite(std::vector<double>(I.begin(), I.end()), "node_inertia");
+  for (int j = 0; j < nf; ++j)
+    if (!(f.stiffness[j * nf + j] >= 0) || !(f.damping[j * nf + j] >= 0))
+      throw std::invalid_argument(who + "stiffness/damping: diagonal must be >= 0");
+}
 
 }  // namespace
 
@@ -304,16 +603,25 @@ MultibodySystem::MultibodySystem(std::string name, V3<double> gravity)
 MultibodySystem::~MultibodySystem() = default;
 
 int MultibodySystem::add_body(const BodyParams& b) {
-  if (!(b.mass > 0) || !std::isfinite(b.mass))
-    throw std::invalid_argument("body '" + b.name + "': mass must be > 0");
-  for (double v : b.inertia)
-    if (!std::isfinite(v)) throw std::invalid_argument("body '" + b.name + "': inertia must be finite");
-  if (!(b.inertia[0] > 0 && b.inertia[4] > 0 && b.inertia[8] > 0))
-    throw std::invalid_argument("body '" + b.name + "': principal inertias must be > 0");
+  if (b.flex.empty()) {
+    if (b.flex.n_modes != 0)
+      throw std::invalid_argument("body '" + b.name + "': flex.n_modes > 0 needs mass points and nodes");
+    if (!(b.mass > 0) || !std::isfinite(b.mass))
+      throw std::invalid_argument("body '" + b.name + "': mass must be > 0");
+    for (double v : b.inertia)
+      if (!std::isfinite(v)) throw std::invalid_argument("body '" + b.name + "': inertia must be finite");
+    if (!(b.inertia[0] > 0 && b.inertia[4] > 0 && b.inertia[8] > 0))
+      throw std::invalid_argument("body '" + b.name + "': principal inertias must be > 0");
+  } else {
+    check_flex(b);
+  }
   const double pn = std::sqrt(b.p0[0] * b.p0[0] + b.p0[1] * b.p0[1] + b.p0[2] * b.p0[2] + b.p0[3] * b.p0[3]);
   if (std::abs(pn - 1) > 1e-9)
     throw std::invalid_argument("body '" + b.name + "': Euler parameters p0 must have unit norm");
   bodies_.push_back(b);
+  block_.push_back(n_block_);
+  n_block_ += 13 + 2 * b.flex.n_modes;
+  elements_.clear();
   return n_bodies() - 1;
 }
 
@@ -322,8 +630,14 @@ int MultibodySystem::add_joint(const JointParams& j) {
     if (b != kGround && (b < 0 || b >= n_bodies()))
       throw std::invalid_argument("joint '" + j.name + "': unknown body index " + std::to_string(b));
   if (j.i.body == j.j.body) throw std::invalid_argument("joint '" + j.name + "': joins a body to itself");
+  if (j.type == JointType::Driven && !(std::isfinite(j.speed) && std::isfinite(j.offset)))
+    throw std::invalid_argument("joint '" + j.name + "': speed and offset must be finite");
+  // validates the markers (node indices) now rather than at assembly
+  JointElement probe(j, j.i.body == kGround ? nullptr : &bodies_[j.i.body],
+                     j.j.body == kGround ? nullptr : &bodies_[j.j.body]);
   joints_.push_back(j);
   n_constraints_ += n_rows(j.type);
+  elements_.clear();
   return static_cast<int>(joints_.size()) - 1;
 }
 
@@ -333,39 +647,59 @@ int MultibodySystem::add_force(const ForceParams& f) {
       throw std::invalid_argument("force '" + f.name + "': unknown body index " + std::to_string(b));
   if (f.stiffness < 0 || f.damping < 0)
     throw std::invalid_argument("force '" + f.name + "': stiffness and damping must be >= 0");
+  ForceElement probe(f, f.i.body == kGround ? nullptr : &bodies_[f.i.body],
+                     f.j.body == kGround ? nullptr : &bodies_[f.j.body]);
   forces_.push_back(f);
+  elements_.clear();
   return static_cast<int>(forces_.size()) - 1;
 }
 
-Index MultibodySystem::size() const { return 13 * n_bodies() + 2 * n_constraints_ + n_bodies(); }
+int MultibodySystem::add_sensor(const SensorParams& s) {
+  if (s.at.body < 0 || s.at.body >= n_bodies())
+    throw std::invalid_argument("sensor '" + s.name + "': must be on a body of the system");
+  marker_shape(&bodies_[s.at.body], s.at);
+  sensors_.push_back(s);
+  return static_cast<int>(sensors_.size()) - 1;
+}
+
+Index MultibodySystem::size() const { return n_block_ + 2 * n_constraints_ + n_bodies(); }
 
 void MultibodySystem::differential_ids(double* id) const {
-  for (Index k = 0; k < size(); ++k) id[k] = k < 13 * n_bodies() ? 1.0 : 0.0;
+  for (Index k = 0; k < size(); ++k) id[k] = k < n_block_ ? 1.0 : 0.0;
 }
 
 void MultibodySystem::unknown_kinds(int* kind) const {
-  for (Index k = 0; k < size(); ++k)
-    kind[k] = k >= 13 * n_bodies() ? 2 : (k % 13 >= 7 ? 1 : 0);
+  for (Index k = 0; k < size(); ++k) kind[k] = 2;
+  for (int b = 0; b < n_bodies(); ++b) {
+    const int nq = 7 + n_modes(b);
+    for (int k = 0; k < block_size(b); ++k) kind[block_[b] + k] = k < nq ? 0 : 1;
+  }
 }
 
 void MultibodySystem::initial_guess(double* y) const {
   std::fill(y, y + size(), 0.0);
   for (int b = 0; b < n_bodies(); ++b) {
     const auto& B = bodies_[b];
-    double* q = y + 13 * b;
-    for (int k = 0; k < 3; ++k) q[k] = B.r0[k], q[7 + k] = B.v0[k], q[10 + k] = B.w0[k];
+    const int nf = n_modes(b), U = 7 + nf;
+    double* q = y + block_[b];
+    for (int k = 0; k < 3; ++k) q[k] = B.r0[k], q[U + k] = B.v0[k], q[U + 3 + k] = B.w0[k];
     for (int k = 0; k < 4; ++k) q[3 + k] = B.p0[k];
+    for (int j = 0; j < nf; ++j) {
+      if (!B.flex.q0.empty()) q[7 + j] = B.flex.q0[j];
+      if (!B.flex.u0.empty()) q[U + 6 + j] = B.flex.u0[j];
+    }
   }
 }
 
 void MultibodySystem::build_elements() const {
   if (built_offset_ == offset() && !elements_.empty()) return;
   elements_.clear();
-  const Index nb = n_bodies(), lam0 = offset() + 13 * nb, mu0 = lam0 + n_constraints_,
+  const Index nb = n_bodies(), lam0 = offset() + n_block_, mu0 = lam0 + n_constraints_,
               mun0 = mu0 + n_constraints_;
   auto body_idx = [&](int b, std::vector<Index>& v) {
-    for (int k = 0; k < 13; ++k) v.push_back(offset() + 13 * b + k);
+    for (int k = 0; k < block_size(b); ++k) v.push_back(offset() + block_[b] + k);
   };
+  auto body_ptr = [&](int b) { return b == kGround ? nullptr : &bodies_[b]; };
   for (int b = 0; b < nb; ++b) {
     auto e = std::make_unique<BodyElement>(bodies_[b], gravity_);
     body_idx(b, e->idx);
@@ -374,7 +708,7 @@ void MultibodySystem::build_elements() const {
   }
   Index c0 = 0;
   for (auto& jp : joints_) {
-    auto e = std::make_unique<JointElement>(jp);
+    auto e = std::make_unique<JointElement>(jp, body_ptr(jp.i.body), body_ptr(jp.j.body));
     if (e->moving_i()) body_idx(jp.i.body, e->idx);
     if (e->moving_j()) body_idx(jp.j.body, e->idx);
     for (int c = 0; c < e->rows(); ++c) e->idx.push_back(lam0 + c0 + c);
@@ -383,7 +717,7 @@ void MultibodySystem::build_elements() const {
     elements_.push_back(std::move(e));
   }
   for (auto& fp : forces_) {
-    auto e = std::make_unique<ForceElement>(fp);
+    auto e = std::make_unique<ForceElement>(fp, body_ptr(fp.i.body), body_ptr(fp.j.body));
     if (e->moving_i()) body_idx(fp.i.body, e->idx);
     if (e->moving_j()) body_idx(fp.j.body, e->idx);
     if (!e->idx.empty()) elements_.push_back(std::move(e));
@@ -414,7 +748,7 @@ void MultibodySystem::residual(double t, const double* y, const double* yp, doub
 void MultibodySystem::jacobian(double t, const double* y, const double* yp, double cj,
                                JacobianSink& J) const {
   build_elements();
-  AD yl[kMaxLocal], ypl[kMaxLocal], rl[kMaxLocal];
+  std::vector<AD> yl(kMaxLocal), ypl(kMaxLocal), rl(kMaxLocal);  // large: keep off the stack
   for (auto& e : elements_) {
     const int n = static_cast<int>(e->idx.size());
     for (int k = 0; k < n; ++k) {
@@ -422,7 +756,7 @@ void MultibodySystem::jacobian(double t, const double* y, const double* yp, doub
       ypl[k] = AD(yp[e->idx[k]]);
       ypl[k].d[k] = cj;  // seeds dF/dy + cj dF/dy' in one pass
     }
-    e->eval(t, yl, ypl, rl);
+    e->eval(t, yl.data(), ypl.data(), rl.data());
     for (int a = 0; a < n; ++a)
       for (int k = 0; k < n; ++k)
         if (rl[a].d[k] != 0.0) J.add(e->idx[a], e->idx[k], rl[a].d[k]);
@@ -434,7 +768,7 @@ double MultibodySystem::constraint_violation(const double* y) const {
   // the position-level rows are the residual's mu rows and normalisation rows
   double worst = 0;
   double yl[kMaxLocal], ypl[kMaxLocal], rl[kMaxLocal];
-  const Index mu0 = offset() + 13 * n_bodies() + n_constraints_;
+  const Index mu0 = offset() + n_block_ + n_constraints_;
   for (auto& e : elements_) {
     const size_t n = e->idx.size();
     for (size_t k = 0; k < n; ++k) yl[k] = y[e->idx[k]], ypl[k] = 0.0;
@@ -445,14 +779,36 @@ double MultibodySystem::constraint_violation(const double* y) const {
   return worst;
 }
 
+std::vector<double> MultibodySystem::mass_matrix(int b, const double* y) const {
+  if (b < 0 || b >= n_bodies()) throw std::invalid_argument("mass_matrix: unknown body");
+  const Invariants I = invariants(bodies_[b]);
+  const int nf = I.nf, n = 6 + nf;
+  using D1 = ad::Dual<double, 6 + kMaxModes>;
+  const double* q = y + q_index(b);
+  const double* u = y + u_index(b);
+  const M3<D1> A = rotation(V4<D1>{D1(q[3]), D1(q[4]), D1(q[5]), D1(q[6])});
+  std::array<D1, kMaxModes> qf, uf, ufd;
+  for (int j = 0; j < nf; ++j) qf[j] = D1(q[7 + j]), uf[j] = D1(0.0), ufd[j] = D1::variable(0.0, 6 + j);
+  (void)u;
+  const V3<D1> vd{D1::variable(0.0, 0), D1::variable(0.0, 1), D1::variable(0.0, 2)};
+  const V3<D1> wd{D1::variable(0.0, 3), D1::variable(0.0, 4), D1::variable(0.0, 5)};
+  const V3<D1> z{D1(0.0), D1(0.0), D1(0.0)};
+  std::array<D1, 6 + kMaxModes> F;
+  inertia_forces(I, A, qf.data(), z, uf.data(), vd, wd, ufd.data(), z, F.data());
+  std::vector<double> M(n * n);
+  for (int a = 0; a < n; ++a)
+    for (int c = 0; c < n; ++c) M[a * n + c] = F[a].d[c];
+  return M;
+}
+
 double MultibodySystem::kinetic_energy(const double* y) const {
   double T = 0;
   for (int b = 0; b < n_bodies(); ++b) {
+    const std::vector<double> M = mass_matrix(b, y);
+    const int n = 6 + n_modes(b);
     const double* u = y + u_index(b);
-    const auto& J = bodies_[b].inertia;
-    T += 0.5 * bodies_[b].mass * (u[0] * u[0] + u[1] * u[1] + u[2] * u[2]);
-    for (int i = 0; i < 3; ++i)
-      for (int k = 0; k < 3; ++k) T += 0.5 * u[3 + i] * J[3 * i + k] * u[3 + k];
+    for (int a = 0; a < n; ++a)
+      for (int c = 0; c < n; ++c) T += 0.5 * u[a] * M[a * n + c] * u[c];
   }
   return T;
 }
@@ -460,18 +816,61 @@ double MultibodySystem::kinetic_energy(const double* y) const {
 std::vector<OutputInfo> MultibodySystem::outputs() const {
   std::vector<OutputInfo> o;
   const char* qn[7] = {"x", "y", "z", "e0", "e1", "e2", "e3"};
-  for (auto& b : bodies_)
+  for (int b = 0; b < n_bodies(); ++b) {
+    const auto& B = bodies_[b];
+    const std::string what = B.flex.empty() ? "COM position " : "frame origin ";
     for (int k = 0; k < 7; ++k)
-      o.push_back({name() + "_" + b.name + "_" + qn[k], k < 3 ? "m" : "-",
-                   std::string(k < 3 ? "COM position " : "Euler parameter ") + qn[k] + " of " + b.name});
+      o.push_back({name() + "_" + B.name + "_" + qn[k], k < 3 ? "m" : "-",
+                   (k < 3 ? what : std::string("Euler parameter ")) + qn[k] + " of " + B.name});
+    for (int j = 0; j < n_modes(b); ++j)
+      o.push_back({name() + "_" + B.name + "_q" + std::to_string(j + 1), "-",
+                   "modal coordinate " + std::to_string(j + 1) + " of " + B.name});
+  }
   o.push_back({name() + "_constraint_violation", "m", "largest |Phi| of joints and normalisations"});
+  const char* ax[3] = {"x", "y", "z"};
+  for (auto& s : sensors_)
+    for (int kind = 0; kind < 3; ++kind)
+      for (int k = 0; k < 3; ++k) {
+        const char* unit = kind == 0 ? "m" : kind == 1 ? "m/s" : "m/s^2";
+        const char* q = kind == 0 ? "position" : kind == 1 ? "velocity" : "acceleration";
+        const char* pre = kind == 0 ? "" : kind == 1 ? "v" : "a";
+        o.push_back({name() + "_" + s.name + "_" + pre + ax[k], unit,
+                     std::string("world ") + q + " " + ax[k] + " of sensor " + s.name});
+      }
   return o;
 }
 
-void MultibodySystem::evaluate_outputs(double, const double* y, const double*, double* out) const {
+void MultibodySystem::evaluate_outputs(double, const double* y, const double* yp, double* out) const {
+  int o = 0;
   for (int b = 0; b < n_bodies(); ++b)
-    for (int k = 0; k < 7; ++k) out[7 * b + k] = y[q_index(b) + k];
-  out[7 * n_bodies()] = constraint_violation(y);
+    for (int k = 0; k < 7 + n_modes(b); ++k) out[o++] = y[q_index(b) + k];
+  out[o++] = constraint_violation(y);
+  for (auto& sn : sensors_) {
+    // acceleration by differentiating the velocity along (y, y'): one dual direction
+    const int b = sn.at.body, n = block_size(b);
+    using D1 = ad::Dual<double, 1>;
+    std::vector<D1> blk(n);
+    for (int k = 0; k < n; ++k) {
+      blk[k] = D1(y[q_index(b) + k]);
+      blk[k].d[0] = yp[q_index(b) + k];
+    }
+    const MarkerShape ms = marker_shape(&bodies_[b], sn.at);
+    V3<D1> P, Pd, s;
+    M3<D1> A;
+    marker_state(ms, true, n_modes(b), blk.data(), P, Pd, s, A);
+    for (int k = 0; k < 3; ++k) out[o + k] = P[k].v, out[o + 3 + k] = Pd[k].v, out[o + 6 + k] = Pd[k].d[0];
+    o += 9;
+  }
+}
+
+V3<double> marker_position(const MultibodySystem& s, const Marker& m, const double* y) {
+  const bool moving = m.body != kGround;
+  const MarkerShape ms = marker_shape(moving ? &s.body(m.body) : nullptr, m);
+  V3<double> P, Pd, sb;
+  M3<double> A;
+  marker_state(ms, moving, moving ? s.n_modes(m.body) : 0, moving ? y + s.q_index(m.body) : nullptr,
+               P, Pd, sb, A);
+  return P;
 }
 
 MarkerContact::MarkerContact(const MultibodySystem& system, Marker marker, double x0, double speed)
@@ -480,42 +879,46 @@ MarkerContact::MarkerContact(const MultibodySystem& system, Marker marker, doubl
     throw std::invalid_argument("contact marker: must be on a body of the system");
   if (!std::isfinite(x0) || !std::isfinite(speed))
     throw std::invalid_argument("contact marker: x0 and speed must be finite");
+  marker_shape(&system.body(marker.body), marker);
 }
 
 void MarkerContact::contact_structure(ContactPoint& cp) const {
-  const Index q0 = system_.q_index(marker_.body), u0 = system_.u_index(marker_.body);
+  const int b = marker_.body, n = system_.block_size(b), nu = 6 + system_.n_modes(b);
+  const Index q0 = system_.q_index(b), u0 = system_.u_index(b);
   cp.cols.clear();
   cp.rows.clear();
-  for (int k = 0; k < 13; ++k) cp.cols.push_back(q0 + k);
-  for (int k = 0; k < 6; ++k) cp.rows.push_back(u0 + k);
-  cp.dpos.assign(13, 0.0);
-  cp.dvel.assign(13, 0.0);
-  cp.gen.assign(6, 0.0);
-  cp.dgen.assign(6 * 13, 0.0);
+  for (int k = 0; k < n; ++k) cp.cols.push_back(q0 + k);
+  for (int k = 0; k < nu; ++k) cp.rows.push_back(u0 + k);
+  cp.dpos.assign(n, 0.0);
+  cp.dvel.assign(n, 0.0);
+  cp.gen.assign(nu, 0.0);
+  cp.dgen.assign(nu * n, 0.0);
 }
 
 void MarkerContact::contact_point(double, const double* y, ContactPoint& cp) const {
-  using D = ad::Dual<double, 13>;
-  if (cp.cols.size() != 13) contact_structure(cp);
-  const double* b = y + system_.q_index(marker_.body);
-  std::array<D, 13> x;
-  for (int k = 0; k < 13; ++k) x[k] = D::variable(b[k], k);
-  const M3<D> A = rotation(V4<D>{x[3], x[4], x[5], x[6]});
-  const V3<D> s = cast3<D>(marker_.s);
-  const V3<D> P = add(V3<D>{x[0], x[1], x[2]}, mul(A, s));
-  const V3<D> Pd = add(V3<D>{x[7], x[8], x[9]}, mul(A, cross(V3<D>{x[10], x[11], x[12]}, s)));
-  // reaction -F e_y at the marker: r_u += F [e_y; s x A^T e_y]
-  const V3<D> n = cross(s, mul_t(A, V3<D>{D(0.0), D(1.0), D(0.0)}));
-  const D gen[6] = {D(0.0), D(1.0), D(0.0), n[0], n[1], n[2]};
+  using D = ad::Dual<double, kMaxBlock>;
+  const int b = marker_.body, nf = system_.n_modes(b), n = system_.block_size(b), nu = 6 + nf;
+  if (static_cast<int>(cp.cols.size()) != n) contact_structure(cp);
+  const double* blk = y + system_.q_index(b);
+  std::array<D, kMaxBlock> x;
+  for (int k = 0; k < n; ++k) x[k] = D::variable(blk[k], k);
+  const MarkerShape ms = marker_shape(&system_.body(b), marker_);
+  V3<D> P, Pd, s;
+  M3<D> A;
+  marker_state(ms, true, nf, x.data(), P, Pd, s, A);
+  // reaction -F e_y at the marker: r_u += F [e_y; s x A^T e_y; phi^T A^T e_y]
+  std::array<D, 6 + kMaxModes> gen;
+  for (auto& g : gen) g = D(0.0);
+  apply_force(ms, nf, s, A, V3<D>{D(0.0), D(-1.0), D(0.0)}, gen.data());
   cp.pos = P[1].v;
   cp.vel = Pd[1].v;
-  for (int k = 0; k < 13; ++k) {
+  for (int k = 0; k < n; ++k) {
     cp.dpos[k] = P[1].d[k];
     cp.dvel[k] = Pd[1].d[k];
   }
-  for (int r = 0; r < 6; ++r) {
+  for (int r = 0; r < nu; ++r) {
     cp.gen[r] = gen[r].v;
-    for (int k = 0; k < 13; ++k) cp.dgen[r * 13 + k] = gen[r].d[k];
+    for (int k = 0; k < n; ++k) cp.dgen[r * n + k] = gen[r].d[k];
   }
 }
 

@@ -1,11 +1,16 @@
 #pragma once
-// Rigid multibody system in the stabilised index-2 (GGL) form of the model notes, section 2.8:
-// body i has q_i = [r; p] (position, Euler parameters) and u_i = [v; w] (world velocity,
-// body-frame angular velocity); the joints' position constraints Phi(q) = 0 carry multipliers
-// lambda (velocity level) and mu (position level, with the Euler normalisations):
+// Multibody system in the stabilised index-2 (GGL) form of the model notes, section 2.8:
+// body i has q_i = [r; p; q_f] (frame origin, Euler parameters, modal coordinates) and
+// u_i = [v; w; u_f] (world velocity, body-frame angular velocity, modal rates); the joints'
+// position constraints Phi(q) = 0 carry multipliers lambda (velocity level) and mu (position
+// level, with the Euler normalisations):
 //   q' - T(q) u + Phi^_q^T mu = 0
-//   M u' + (Phi_q T)^T lambda - Q(t, q, u) = 0
+//   M(q) u' + (Phi_q T)^T lambda - Q(t, q, u) = 0
 //   Phi_q T u = 0,   Phi^(q) = 0.
+// A rigid body is a flexible body without modes (frame origin at the centre of mass).
+// Flexible bodies use the floating frame of reference: a material point is at
+// r + A (x + Phi(x) q_f); M(q) and the quadratic-velocity terms come from inertia shape
+// integrals computed once (Shabana, Dynamics of Multibody Systems, ch. 5).
 // Every element (body, joint, force) writes its residual as a template on the scalar; the
 // Jacobian is the same code on forward-mode duals (exact, element by element).
 #include <array>
@@ -20,6 +25,26 @@
 namespace pcsim::mb {
 
 constexpr int kGround = -1;
+constexpr int kMaxModes = 6;  // modal coordinates per flexible body
+
+// Modal data of a flexible body in its floating frame (from a beam FE model and a modal
+// reduction, see pcsim.flexible). Mass points carry the translational inertia (the FE mass
+// integrated by quadrature, so that sums over them are the shape integrals); nodes carry the
+// rotary inertia of the cross sections and are where markers attach.
+struct FlexibleData {
+  int n_modes = 0;
+  std::vector<double> point_mass;      // kg
+  std::vector<V3<double>> point_x;     // m, undeformed position in the body frame
+  std::vector<double> point_phi;       // translational mode shapes, [point][3][n_modes]
+  std::vector<V3<double>> node_x;      // m
+  std::vector<double> node_phi;        // translational shapes at the nodes, [node][3][n_modes]
+  std::vector<double> node_psi;        // rotational (small-angle) shapes, [node][3][n_modes]
+  std::vector<std::array<double, 9>> node_inertia;  // kg m^2, rotary inertia in body axes
+  std::vector<double> stiffness;       // modal stiffness, n_modes x n_modes (N/m per mode)
+  std::vector<double> damping;         // modal damping, n_modes x n_modes
+  std::vector<double> q0, u0;          // initial modal coordinates and rates
+  bool empty() const { return point_mass.empty() && node_x.empty(); }
+};
 
 struct BodyParams {
   std::string name;
@@ -29,14 +54,18 @@ struct BodyParams {
   V4<double> p0{1, 0, 0, 0};                        // Euler parameters at t0
   V3<double> v0{0, 0, 0};                           // m/s, world frame
   V3<double> w0{0, 0, 0};                           // rad/s, body frame
+  // Flexible (or point-described) body: mass, centre of mass and inertia come from `flex`
+  // (mass and inertia above are then ignored) and r0 is the frame origin.
+  FlexibleData flex;
 };
 
 struct Marker {
   int body = kGround;     // body index or kGround
   V3<double> s{0, 0, 0};  // position in the body frame (world frame for the ground)
+  int node = -1;          // flexible body: attached to this FE node (s is then ignored)
 };
 
-enum class JointType { Spherical, Revolute, PointInPlane, Fixed, Prismatic, Prescribed };
+enum class JointType { Spherical, Revolute, PointInPlane, Fixed, Prismatic, Prescribed, Driven };
 
 // Joint between marker i (on body i) and marker j (on body j or the ground):
 //   Spherical   P_i = P_j (3 rows)
@@ -46,6 +75,7 @@ enum class JointType { Spherical, Revolute, PointInPlane, Fixed, Prismatic, Pres
 //   Prismatic   P_i - P_j parallel to axis_j on body j, relative orientation kept (5)
 //   Prescribed  P_i = P_j + amplitude * sin(2 pi frequency t + phase), orientation of body i
 //               kept relative to body j (6): a driven base (e.g. a bogie's motion)
+//   Driven      axis_j . (P_i - P_j) = offset + speed t (1): constant forward speed
 struct JointParams {
   std::string name;
   JointType type = JointType::Spherical;
@@ -54,6 +84,14 @@ struct JointParams {
   V3<double> axis_j{0, 0, 1};
   V4<double> rel_orientation{1, 0, 0, 0};  // Fixed/Prismatic/Prescribed: A_j^T A_i at t0
   V3<double> amplitude{0, 0, 0}, frequency{0, 0, 0}, phase{0, 0, 0};  // Prescribed (m, Hz, rad)
+  double offset = 0, speed = 0;  // Driven (m, m/s)
+};
+
+// A point whose world position, velocity and acceleration are output (the pantograph head's
+// accelerometer).
+struct SensorParams {
+  std::string name;
+  Marker at;
 };
 
 // Translational spring-damper between two markers (preload at zero rate), or a constant
@@ -76,6 +114,7 @@ class MultibodySystem : public Component {
   int add_body(const BodyParams& b);
   int add_joint(const JointParams& j);
   int add_force(const ForceParams& f);
+  int add_sensor(const SensorParams& s);
 
   Index size() const override;
   void differential_ids(double* id) const override;
@@ -90,10 +129,16 @@ class MultibodySystem : public Component {
 
   int n_bodies() const { return static_cast<int>(bodies_.size()); }
   int n_constraints() const { return n_constraints_; }
-  // Global index of body b's q (7) and u (6) unknowns.
-  Index q_index(int b) const { return offset() + 13 * b; }
-  Index u_index(int b) const { return offset() + 13 * b + 7; }
+  // Global index of body b's q (7 + n_modes) and u (6 + n_modes) unknowns; the body's block
+  // is [q, u], contiguous.
+  Index q_index(int b) const { return offset() + block_[b]; }
+  Index u_index(int b) const { return offset() + block_[b] + 7 + n_modes(b); }
+  int n_modes(int b) const { return bodies_[b].flex.n_modes; }
+  int block_size(int b) const { return 13 + 2 * n_modes(b); }
   const BodyParams& body(int b) const { return bodies_[b]; }
+  // Generalized mass matrix (6 + n_modes square, row-major) of body b at y, and the body's
+  // mass, centre of mass (body frame) and inertia about the frame origin at q_f = 0.
+  std::vector<double> mass_matrix(int b, const double* y) const;
   // Largest |Phi| of the joints and normalisations at y (constraint drift).
   double constraint_violation(const double* y) const;
   // Kinetic energy at y.
@@ -106,6 +151,9 @@ class MultibodySystem : public Component {
   std::vector<BodyParams> bodies_;
   std::vector<JointParams> joints_;
   std::vector<ForceParams> forces_;
+  std::vector<SensorParams> sensors_;
+  std::vector<Index> block_;  // offset of each body's block within the component
+  Index n_block_ = 0;
   int n_constraints_ = 0;
   mutable std::vector<std::unique_ptr<Element>> elements_;
   mutable Index built_offset_ = -1;
@@ -114,6 +162,9 @@ class MultibodySystem : public Component {
 // A marker of a multibody system as the contact point of a penalty contact (the pantograph's
 // strip on the busbar): lateral = world y. Along the track the point moves with the vehicle,
 // x = x0 + speed t (its small longitudinal motion relative to the car is neglected).
+// Position and velocity (world) of a marker at y.
+V3<double> marker_position(const MultibodySystem& s, const Marker& m, const double* y);
+
 class MarkerContact : public ContactBody {
  public:
   MarkerContact(const MultibodySystem& system, Marker marker, double x0, double speed);
