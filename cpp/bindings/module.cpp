@@ -385,6 +385,17 @@ PYBIND11_MODULE(_core, m) {
 
   py::class_<Integrator>(m, "Integrator")
       .def(py::init<Model&, SolverOptions>(), py::keep_alive<1, 2>())
+      .def("solve_static", [](Integrator& integ, const Model& md, double t0, const Vec& y0) {
+        // Newton solve of F(t0, y, 0) = 0 from y0; returns (y, iterations)
+        std::vector<double> y(vec_ptr(y0, md.size(), "y0"), vec_ptr(y0, md.size(), "y0") + md.size());
+        int it = 0;
+        {
+          py::gil_scoped_release nogil;
+          it = integ.solve_static(t0, y);
+        }
+        return py::make_tuple(to_array(y), it);
+      }, py::arg("model"), py::arg("t0"), py::arg("y0"),
+         "static equilibrium from y0 (RuntimeError with the reason if Newton fails)")
       .def("run", [](Integrator& integ, py::object progress) {
         // Called at output times with the GIL re-acquired: forwards to the Python callback and
         // turns Ctrl-C (a pending KeyboardInterrupt) or a raising callback into a clean stop.

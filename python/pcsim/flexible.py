@@ -1,0 +1,253 @@
+"""Flexible links for the floating-frame-of-reference multibody engine.
+
+A straight link is meshed with 3-D Euler-Bernoulli frame elements (axial, torsion, bending
+in two planes; 6 dof per node) along the body-frame x axis, centred on its mid-point (the
+frame origin is the undeformed centre of mass of a uniform link). Its modes come from
+``scipy.linalg.eigh``:
+
+* ``"free"``: free-free modes, the six rigid-body modes dropped;
+* ``"craig-bampton"``: Craig-Bampton reduction with all six dof of the boundary (joint) nodes
+  kept as constraint modes plus fixed-interface modes, then orthonormalised (eigenproblem of
+  the reduced matrices) and the six rigid-body modes dropped -- the usual way a CB basis
+  enters a floating-frame code (e.g. MSC ADAMS/Flex), since the frame already carries the
+  rigid motion.
+
+The translational inertia is represented by mass points at four Gauss points per element
+with the element's interpolation (linear axial, cubic Hermite bending): sums over them are
+exactly the consistent-mass integrals, so the engine's inertia shape integrals
+(Shabana, *Dynamics of Multibody Systems*, 3rd ed., ch. 5) equal those of the FE model the
+modes were computed with. The cross sections' rotary inertia (torsion and, optionally,
+bending rotary inertia) is lumped at the nodes. Modes are mass-normalised, so the modal mass
+is the identity and the modal stiffness is diag(omega^2).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+from scipy import linalg
+
+__all__ = ["BeamSection", "FlexibleLink", "beam_link", "cantilever_frequencies"]
+
+_GAUSS = np.polynomial.legendre.leggauss(4)
+
+
+@dataclass(frozen=True)
+class BeamSection:
+    """Uniform section: E (Pa), G (Pa), rho (kg/m^3), A (m^2), Iy, Iz (m^4, bending about
+    the section's y and z axes), J (m^4, torsion constant); rotary inertia of the bending
+    kind is included when ``bending_rotary_inertia`` is set (Rayleigh beam mass)."""
+
+    E: float
+    G: float
+    rho: float
+    A: float
+    Iy: float
+    Iz: float
+    J: float
+    bending_rotary_inertia: bool = False
+
+    def __post_init__(self):
+        for name in ("E", "G", "rho", "A", "Iy", "Iz", "J"):
+            v = getattr(self, name)
+            if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
+                raise ValueError(f"BeamSection.{name}: must be a finite number > 0, got {v!r}")
+
+    @classmethod
+    def tube(cls, outer_diameter, wall, E=210e9, G=81e9, rho=7850.0):
+        """Circular tube (m); steel defaults (EN 1993-1-1 3.2.6: E = 210 GPa, G = 81 GPa)."""
+        if not (outer_diameter > 0 and 0 < wall <= outer_diameter / 2):
+            raise ValueError("BeamSection.tube: need outer_diameter > 0 and 0 < wall <= diameter/2")
+        ro, ri = outer_diameter / 2, outer_diameter / 2 - wall
+        A = math.pi * (ro**2 - ri**2)
+        I = math.pi / 4 * (ro**4 - ri**4)
+        return cls(E=E, G=G, rho=rho, A=A, Iy=I, Iz=I, J=2 * I)
+
+
+def _hermite(xi, l):
+    """Cubic Hermite shape functions and their 2nd derivatives on [0, 1] (element length l)."""
+    N = np.array([1 - 3 * xi**2 + 2 * xi**3, l * (xi - 2 * xi**2 + xi**3), 3 * xi**2 - 2 * xi**3,
+                  l * (-(xi**2) + xi**3)])
+    return N
+
+
+def _element_interpolation(xi, l):
+    """3 x 12 matrix: displacement (u, v, w) of the centroid line at xi from the element dofs
+    [u, v, w, rx, ry, rz] of both nodes (v uses rz = dv/dx, w uses ry = -dw/dx)."""
+    H = _hermite(xi, l)
+    Nm = np.zeros((3, 12))
+    Nm[0, 0], Nm[0, 6] = 1 - xi, xi
+    Nm[1, 1], Nm[1, 5], Nm[1, 7], Nm[1, 11] = H[0], H[1], H[2], H[3]
+    Nm[2, 2], Nm[2, 4], Nm[2, 8], Nm[2, 10] = H[0], -H[1], H[2], -H[3]
+    return Nm
+
+
+def _element_stiffness(sec: BeamSection, l: float) -> np.ndarray:
+    K = np.zeros((12, 12))
+    ea, gj = sec.E * sec.A / l, sec.G * sec.J / l
+    for (a, b), k in (((0, 6), ea), ((3, 9), gj)):
+        K[np.ix_([a, b], [a, b])] += k * np.array([[1, -1], [-1, 1]])
+    def bend(EI, idx, sgn):
+        c = EI / l**3
+        kb = c * np.array([[12, 6 * l, -12, 6 * l], [6 * l, 4 * l * l, -6 * l, 2 * l * l],
+                           [-12, -6 * l, 12, -6 * l], [6 * l, 2 * l * l, -6 * l, 4 * l * l]])
+        S = np.diag([1, sgn, 1, sgn])
+        K[np.ix_(idx, idx)] += S @ kb @ S
+    bend(sec.E * sec.Iz, [1, 5, 7, 11], 1.0)     # x-y plane: v, rz
+    bend(sec.E * sec.Iy, [2, 4, 8, 10], -1.0)    # x-z plane: w, ry = -w'
+    return K
+
+
+@dataclass
+class FlexibleLink:
+    """A meshed link and its modal basis, ready for ``pcsim._core.FlexibleData``."""
+
+    length: float
+    section: BeamSection
+    node_x: np.ndarray            # (nn, 3) body frame
+    K: np.ndarray                 # full FE stiffness (6 nn square)
+    M: np.ndarray                 # full FE mass
+    point_mass: np.ndarray        # (np,)
+    point_x: np.ndarray           # (np, 3)
+    point_N: np.ndarray           # (np, 3, 6 nn): displacement of each mass point from the dofs
+    node_inertia: np.ndarray      # (nn, 3, 3)
+    kind: str = ""
+    boundary_nodes: tuple = ()
+    modes: np.ndarray = field(default=None)   # (6 nn, nf) mass-normalised
+    frequencies: np.ndarray = field(default=None)  # Hz
+    damping_ratio: float = 0.0
+
+    @property
+    def n_nodes(self):
+        return self.node_x.shape[0]
+
+    @property
+    def mass(self):
+        return float(self.point_mass.sum())
+
+    def mode_table(self) -> str:
+        """Printable table: mode, kind, frequency, boundary set."""
+        rows = [f"{'mode':>4}  {'kind':<14} {'f (Hz)':>10}  boundary nodes"]
+        for k, f in enumerate(self.frequencies):
+            rows.append(f"{k + 1:>4}  {self.kind:<14} {f:>10.3f}  {list(self.boundary_nodes)}")
+        return "\n".join(rows)
+
+    def flexible_data(self, core=None):
+        """Build the C++ FlexibleData (modal damping ratio applied to every mode)."""
+        if core is None:
+            from . import _core as core
+        nf = self.modes.shape[1]
+        nn = self.n_nodes
+        Phi = self.modes.reshape(nn, 6, nf)
+        node_phi = np.ascontiguousarray(Phi[:, 0:3, :])
+        node_psi = np.ascontiguousarray(Phi[:, 3:6, :])
+        point_phi = np.einsum("pik,kj->pij", self.point_N, self.modes)
+        w = 2 * np.pi * self.frequencies
+        Kf = np.diag(w**2)
+        Df = np.diag(2 * self.damping_ratio * w)
+        return core.FlexibleData(nf, self.point_mass, self.point_x, np.ascontiguousarray(point_phi),
+                                 self.node_x, node_phi, node_psi, self.node_inertia, Kf, Df)
+
+
+def beam_link(length, section: BeamSection, n_elements=10, n_modes=4, kind="craig-bampton",
+              boundary_nodes=(0, -1), n_fixed_interface=None, damping_ratio=0.0) -> FlexibleLink:
+    """Mesh a straight link along body x in [-L/2, L/2] and compute its modal basis.
+
+    ``boundary_nodes`` (node indices, negative from the end) are the Craig-Bampton boundary
+    (the joint nodes); ``n_fixed_interface`` fixed-interface modes (default ``n_modes``) are
+    added to the constraint modes before orthonormalisation. ``n_modes`` <= 6 (the engine's
+    limit) lowest non-rigid modes are kept.
+    """
+    if not (isinstance(length, (int, float)) and math.isfinite(length) and length > 0):
+        raise ValueError(f"length: must be > 0, got {length!r}")
+    if not (isinstance(n_elements, int) and n_elements >= 1):
+        raise ValueError(f"n_elements: must be an integer >= 1, got {n_elements!r}")
+    if not (isinstance(n_modes, int) and 0 <= n_modes <= 6):
+        raise ValueError(f"n_modes: must be an integer in [0, 6], got {n_modes!r}")
+    if kind not in ("free", "craig-bampton"):
+        raise ValueError(f"kind: must be 'free' or 'craig-bampton', got {kind!r}")
+    if not (0 <= damping_ratio < 1):
+        raise ValueError(f"damping_ratio: must be in [0, 1), got {damping_ratio!r}")
+    nn = n_elements + 1
+    ndof = 6 * nn
+    l = length / n_elements
+    xs = np.linspace(-length / 2, length / 2, nn)
+    node_x = np.column_stack([xs, np.zeros(nn), np.zeros(nn)])
+    K = np.zeros((ndof, ndof))
+    Mt = np.zeros((ndof, ndof))
+    pm, px, pN = [], [], []
+    gp, gw = _GAUSS
+    ke = _element_stiffness(section, l)
+    mu = section.rho * section.A
+    for e in range(n_elements):
+        dofs = np.arange(6 * e, 6 * e + 12)
+        K[np.ix_(dofs, dofs)] += ke
+        for xg, wg in zip(gp, gw):
+            xi = 0.5 * (xg + 1)
+            m = mu * l * 0.5 * wg
+            Ne = _element_interpolation(xi, l)
+            N = np.zeros((3, ndof))
+            N[:, dofs] = Ne
+            Mt += m * N.T @ N
+            pm.append(m)
+            px.append([xs[e] + xi * l, 0.0, 0.0])
+            pN.append(N)
+    # rotary inertia of the cross sections, lumped at the nodes (tributary length)
+    trib = np.full(nn, l)
+    trib[0] = trib[-1] = l / 2
+    node_inertia = np.zeros((nn, 3, 3))
+    Mr = np.zeros((ndof, ndof))
+    for n in range(nn):
+        Ixx = section.rho * (section.Iy + section.Iz) * trib[n]
+        Iyy = section.rho * section.Iy * trib[n] if section.bending_rotary_inertia else 0.0
+        Izz = section.rho * section.Iz * trib[n] if section.bending_rotary_inertia else 0.0
+        node_inertia[n] = np.diag([Ixx, Iyy, Izz])
+        Mr[6 * n + 3: 6 * n + 6, 6 * n + 3: 6 * n + 6] = node_inertia[n]
+    M = Mt + Mr
+    link = FlexibleLink(length=float(length), section=section, node_x=node_x, K=K, M=M,
+                        point_mass=np.array(pm), point_x=np.array(px), point_N=np.array(pN),
+                        node_inertia=node_inertia, kind=kind, damping_ratio=float(damping_ratio))
+    bnodes = tuple(sorted({b % nn for b in boundary_nodes}))
+    link.boundary_nodes = bnodes if kind == "craig-bampton" else ()
+    if kind == "free":
+        basis = np.eye(ndof)
+    else:
+        bd = np.array([6 * b + k for b in bnodes for k in range(6)])
+        idof = np.setdiff1d(np.arange(ndof), bd)
+        nfi = n_modes if n_fixed_interface is None else int(n_fixed_interface)
+        Kii, Kib = K[np.ix_(idof, idof)], K[np.ix_(idof, bd)]
+        Mii = M[np.ix_(idof, idof)]
+        psi = -linalg.solve(Kii, Kib, assume_a="sym")
+        basis = np.zeros((ndof, len(bd) + nfi))
+        basis[bd, np.arange(len(bd))] = 1.0
+        basis[np.ix_(idof, np.arange(len(bd)))] = psi
+        if nfi:
+            _, phi_i = linalg.eigh(Kii, Mii, subset_by_index=[0, nfi - 1])
+            basis[np.ix_(idof, len(bd) + np.arange(nfi))] = phi_i
+    Kr, Mr_ = basis.T @ K @ basis, basis.T @ M @ basis
+    lam, vec = linalg.eigh(Kr, Mr_)
+    # the six smallest eigenvalues are the rigid-body modes (zero up to round-off)
+    scale = max(abs(lam[-1]), 1.0)
+    if np.any(np.abs(lam[:6]) > 1e-8 * scale) or (len(lam) > 6 and lam[6] < 1e-8 * scale):
+        raise ValueError("beam_link: could not separate the six rigid-body modes")
+    keep = slice(6, 6 + n_modes)
+    if vec.shape[1] < 6 + n_modes:
+        raise ValueError(f"n_modes: the basis has only {vec.shape[1] - 6} flexible modes")
+    link.modes = basis @ vec[:, keep]
+    link.frequencies = np.sqrt(np.maximum(lam[keep], 0.0)) / (2 * np.pi)
+    return link
+
+
+def cantilever_frequencies(length, section: BeamSection, n=4, plane="xy"):
+    """Euler-Bernoulli clamped-free bending frequencies (Hz): beta_k L from cos cosh = -1."""
+    from scipy.optimize import brentq
+
+    EI = section.E * (section.Iz if plane == "xy" else section.Iy)
+    roots = []
+    for k in range(n):
+        a, b = (k + 0.5) * np.pi - 0.6, (k + 0.5) * np.pi + 0.6
+        roots.append(brentq(lambda x: np.cos(x) * np.cosh(x) + 1, max(a, 0.5), b))
+    bl = np.array(roots)
+    return bl**2 / (2 * np.pi * length**2) * math.sqrt(EI / (section.rho * section.A))
