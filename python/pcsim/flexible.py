@@ -229,8 +229,8 @@ def beam_link(length, section: BeamSection, n_elements=10, n_modes=4, kind="crai
     Kr, Mr_ = basis.T @ K @ basis, basis.T @ M @ basis
     lam, vec = linalg.eigh(Kr, Mr_)
     # the six smallest eigenvalues are the rigid-body modes (zero up to round-off)
-    scale = max(abs(lam[-1]), 1.0)
-    if np.any(np.abs(lam[:6]) > 1e-8 * scale) or (len(lam) > 6 and lam[6] < 1e-8 * scale):
+    # (their round-off is ~eps * the largest eigenvalue; demand a clear gap to the 7th)
+    if len(lam) < 7 or np.any(np.abs(lam[:6]) > 1e-6 * lam[6]) or lam[6] <= 0:
         raise ValueError("beam_link: could not separate the six rigid-body modes")
     keep = slice(6, 6 + n_modes)
     if vec.shape[1] < 6 + n_modes:

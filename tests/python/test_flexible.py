@@ -1,0 +1,229 @@
+"""Floating-frame flexible bodies (pcsim.flexible + the C++ multibody engine).
+
+Independent references: Euler-Bernoulli cantilever frequencies (roots of cos cosh = -1) and
+static tip deflection P L^3 / 3 E I; the full FE model of the same link (all its modes, exact
+modal superposition) for a dynamic step response; conservation of energy and of angular
+momentum of a free flexible body, the momentum reconstructed from the raw mass points (not
+from the invariants the engine uses); the rigid body's mass matrix (m, m L^2 / 12) at q_f = 0.
+"""
+
+import numpy as np
+import pytest
+import scipy.linalg as sl
+
+from pcsim import _core, flexible
+from pcsim.analysis import linearized_modes
+
+# A flat steel strip, much stiffer out of plane and in torsion than in plane, so that the
+# lowest six modes of the cantilever contain its first four in-plane bending modes.
+STRIP = flexible.BeamSection(E=210e9, G=81e9, rho=7850.0, A=2.5e-4, Iy=400 * 5.2e-10,
+                             Iz=5.2e-10, J=1e-6)
+L = 1.0
+
+
+def clamped_link(link, tip_force=None):
+    """The link's node 0 welded to the ground; optional constant tip force (world)."""
+    model = _core.Model()
+    mbs = model.add_multibody("mb")
+    b = _core.BodyParams()
+    b.name, b.flex, b.r0 = "link", link.flexible_data(), [L / 2, 0.0, 0.0]
+    ib = mbs.add_body(b)
+    j = _core.JointParams()
+    j.name, j.type = "clamp", _core.JointType.fixed
+    j.i, j.j = _core.Marker(ib, node=0), _core.Marker(_core.GROUND, [0.0, 0.0, 0.0])
+    mbs.add_joint(j)
+    if tip_force is not None:
+        f = _core.ForceParams()
+        f.name, f.point_force, f.i, f.force = "tip", True, _core.Marker(ib, node=link.n_nodes - 1), tip_force
+        mbs.add_force(f)
+    s = _core.SensorParams("tip", _core.Marker(ib, node=link.n_nodes - 1))
+    mbs.add_sensor(s)
+    model.finalize()
+    return model, mbs, ib
+
+
+def test_cantilever_frequencies_against_euler_bernoulli():
+    link = flexible.beam_link(L, STRIP, n_elements=20, n_modes=6, kind="craig-bampton",
+                              boundary_nodes=(0,))
+    model, _, _ = clamped_link(link)
+    f = linearized_modes(model, model.initial_guess())["frequency"]
+    inplane = flexible.cantilever_frequencies(L, STRIP, 4, plane="xy")
+    outplane = flexible.cantilever_frequencies(L, STRIP, 1, plane="xz")
+    expected = np.sort(np.concatenate([inplane, outplane]))
+    assert len(f) == 6
+    rel = np.abs(f[:5] - expected) / expected
+    assert rel.max() < 5e-3, (f, expected)
+    # the FFRF system reproduces the reduced FE model's own frequencies (nothing lost in the
+    # invariants): the 20-element FE cantilever solved directly (its first six modes span the
+    # CB basis here); the QZ eigensolver on the DAE pencil, whose eigenvalues span 1 to 1e12,
+    # resolves the lowest one to about 1e-6
+    w2 = sl.eigh(link.K[6:, 6:], link.M[6:, 6:], eigvals_only=True, subset_by_index=[0, 5])
+    assert np.allclose(f, np.sqrt(w2) / (2 * np.pi), rtol=1e-5)
+
+
+def test_free_modes_are_a_poor_cantilever_basis():
+    """Free-free modes cannot represent the clamped root: the first frequency is far too high
+    (why the pantograph links use Craig-Bampton modes with the joint nodes as boundary)."""
+    link = flexible.beam_link(L, STRIP, n_elements=20, n_modes=6, kind="free")
+    model, _, _ = clamped_link(link)
+    f1 = linearized_modes(model, model.initial_guess())["frequency"][0]
+    assert f1 > 1.1 * flexible.cantilever_frequencies(L, STRIP, 1)[0]
+
+
+def test_static_tip_deflection():
+    """CB with both end nodes as boundary and no fixed-interface modes: the six flexible
+    modes span the static responses to any end load, so the tip deflection is the beam
+    theory value (Hermite elements are nodally exact). The load is small (deflection 1e-4 L):
+    the frame's rotation is exact (nonlinear) while the deformation is linear, so a large load
+    differs from linear beam theory at second order in the slope."""
+    P = 0.03
+    link = flexible.beam_link(L, STRIP, n_elements=10, n_modes=6, kind="craig-bampton",
+                              boundary_nodes=(0, -1), n_fixed_interface=0)
+    model, _, _ = clamped_link(link, tip_force=[0.0, P, 0.0])
+    o = _core.SolverOptions()
+    integ = _core.Integrator(model, o)
+    y, _ = integ.solve_static(model, 0.0, model.initial_guess())
+    r = _core.Integrator(model, _opts(t_end=1e-6)).run()
+    out = dict(zip(r.output_names, r.outputs.T))
+    exact = P * L**3 / (3 * STRIP.E * STRIP.Iz)
+    assert abs(out["mb_tip_y"][0] - exact) < 1e-6 * exact
+    assert abs(y[0] - r.y0[0]) < 1e-12  # the run starts from the same static solution
+
+
+def _opts(t_end, rtol=1e-8, atol=1e-10, dt=1e-3, static=True, store=False):
+    o = _core.SolverOptions()
+    o.rtol, o.atol, o.t_end, o.output_interval = rtol, atol, t_end, dt
+    o.static_equilibrium, o.store_states = static, store
+    return o
+
+
+def test_reduced_model_against_full_fe_step_response():
+    """Step tip force on the clamped strip from rest: 6-mode FFRF model against the exact
+    undamped response of the full 20-element FE model (all 120 modes). CB basis with the
+    root as boundary and six fixed-interface modes; the truncated modes' static share of the
+    tip response is ~(beta_1 / beta_6)^4 = 2e-4 (small load: linear regime, see above). A
+    basis of constraint modes only (both ends as boundary, no fixed-interface modes) is
+    statically exact but dynamically 4.5 % off here: asserted too, as the reason for the
+    default."""
+    P = 0.05
+    T1 = 1 / flexible.cantilever_frequencies(L, STRIP, 1)[0]
+
+    def error(link):
+        model, _, _ = clamped_link(link, tip_force=[0.0, P, 0.0])
+        r = _core.Integrator(model, _opts(t_end=2 * T1, dt=T1 / 200, static=False, rtol=1e-9,
+                                          atol=1e-12)).run()
+        assert r.status == "ok", r.message
+        tip = dict(zip(r.output_names, r.outputs.T))["mb_tip_y"]
+        K, M = link.K[6:, 6:], link.M[6:, 6:]
+        w2, V = sl.eigh(K, M)
+        F = np.zeros(K.shape[0])
+        dof = 6 * (link.n_nodes - 2) + 1  # tip node's v (node 0's dofs removed)
+        F[dof] = P
+        ref = (V[dof, :] * (V.T @ F / w2)) @ (1 - np.cos(np.outer(np.sqrt(w2), r.t)))
+        return np.abs(tip - ref).max() / np.abs(ref).max()
+
+    cb = flexible.beam_link(L, STRIP, n_elements=20, n_modes=6, kind="craig-bampton",
+                            boundary_nodes=(0,))
+    assert error(cb) < 1e-3
+    static_only = flexible.beam_link(L, STRIP, n_elements=20, n_modes=6, kind="craig-bampton",
+                                     boundary_nodes=(0, -1), n_fixed_interface=0)
+    assert error(static_only) > 1e-2
+
+
+def _free_strip(n_modes=4):
+    link = flexible.beam_link(L, STRIP, n_elements=12, n_modes=n_modes, kind="free")
+    model = _core.Model()
+    mbs = model.add_multibody("mb")
+    b = _core.BodyParams()
+    b.name, b.flex = "strip", link.flexible_data()
+    b.flex.u0 = [0.3, 0.0, 0.2, 0.0][:n_modes]
+    b.w0 = [0.5, 0.2, 3.0]
+    b.v0 = [0.1, -0.2, 0.05]
+    ib = mbs.add_body(b)
+    model.finalize()
+    return link, model, mbs, ib
+
+
+def _conservation_errors(rtol):
+    link, model, mbs, ib = _free_strip()
+    r = _core.Integrator(model, _opts(t_end=1.0, rtol=rtol, atol=rtol * 1e-2, dt=0.01,
+                                      static=False, store=True)).run()
+    assert r.status == "ok", r.message
+    nf = link.modes.shape[1]
+    q0, u0 = mbs.q_index(ib), mbs.u_index(ib)
+    Kf = np.diag((2 * np.pi * link.frequencies) ** 2)
+    Phi_p = np.einsum("pik,kj->pij", link.point_N, link.modes)
+    Psi_n = link.modes.reshape(link.n_nodes, 6, nf)[:, 3:6, :]
+    energies, momenta, linear, strain = [], [], [], []
+    for y in r.states:
+        q, u = y[q0:q0 + 7 + nf], y[u0:u0 + 6 + nf]
+        qf, uf = q[7:], u[6:]
+        strain.append(0.5 * qf @ Kf @ qf)
+        energies.append(mbs.kinetic_energy(y) + strain[-1])
+        e0, e1, e2, e3 = q[3:7]
+        A = np.array([[e0**2 + e1**2 - e2**2 - e3**2, 2 * (e1 * e2 - e0 * e3), 2 * (e1 * e3 + e0 * e2)],
+                      [2 * (e1 * e2 + e0 * e3), e0**2 - e1**2 + e2**2 - e3**2, 2 * (e2 * e3 - e0 * e1)],
+                      [2 * (e1 * e3 - e0 * e2), 2 * (e2 * e3 + e0 * e1), e0**2 - e1**2 - e2**2 + e3**2]])
+        w = u[3:6]
+        s = link.point_x + Phi_p @ qf
+        rk = q[:3] + s @ A.T
+        vk = u[:3] + (np.cross(w, s) + Phi_p @ uf) @ A.T
+        H = (link.point_mass[:, None] * np.cross(rk, vk)).sum(axis=0)
+        Om = w + Psi_n @ uf  # section angular velocities (body frame)
+        H += A @ np.einsum("nij,nj->i", link.node_inertia, Om)
+        momenta.append(H)
+        linear.append((link.point_mass[:, None] * vk).sum(axis=0))
+    energies, momenta, linear = map(np.array, (energies, momenta, linear))
+    E0, H0, p0 = energies[0], momenta[0], linear[0]
+    return (max(strain) / E0, np.abs(energies - E0).max() / E0,
+            np.abs(momenta - H0).max() / np.linalg.norm(H0),
+            np.abs(linear - p0).max() / np.linalg.norm(p0))
+
+
+def test_free_flexible_body_conserves_energy_and_angular_momentum():
+    """A spinning free strip with elastic vibration (no gravity): energy, angular and linear
+    momentum, the latter two reconstructed from the raw mass points and nodal rotary
+    inertias, are constant up to the integration error, which falls with the tolerance
+    (a formulation error would not). BDF damps the energy slightly (2e-7 at rtol 1e-11);
+    momentum, a linear invariant, is kept to round-off level (3e-11)."""
+    coarse = _conservation_errors(1e-9)
+    fine = _conservation_errors(1e-11)
+    assert fine[0] > 1e-3  # elastic energy is exchanged with the rigid motion
+    assert fine[1] < 5e-7 and fine[1] < coarse[1] / 10, (coarse, fine)  # energy
+    assert fine[2] < 1e-9 and coarse[2] < 1e-8, (coarse, fine)  # angular momentum
+    assert fine[3] < 1e-9 and coarse[3] < 1e-9
+
+
+def test_mass_matrix_at_zero_deformation_is_the_rigid_body_one():
+    link, model, mbs, ib = _free_strip()
+    y = model.initial_guess()
+    y[mbs.q_index(ib) + 7: mbs.q_index(ib) + 11] = 0.0
+    M = mbs.mass_matrix(ib, y)
+    m = STRIP.rho * STRIP.A * L
+    rigid = np.diag([m, m, m, STRIP.rho * (STRIP.Iy + STRIP.Iz) * L, m * L**2 / 12, m * L**2 / 12])
+    assert np.allclose(M[:6, :6], rigid, rtol=1e-12, atol=1e-15 * m)
+    # free modes are mass-orthogonal to the rigid-body modes (mean-axis conditions) and
+    # mass-normalised: the coupling blocks vanish and the modal mass is the identity
+    assert np.abs(M[:6, 6:]).max() < 1e-8 * m
+    assert np.allclose(M[6:, 6:], np.eye(4), atol=1e-10)
+
+
+def test_mode_table_and_bad_input():
+    link = flexible.beam_link(L, STRIP, n_elements=6, n_modes=3)
+    table = link.mode_table()
+    assert "craig-bampton" in table and len(table.splitlines()) == 4
+    with pytest.raises(ValueError, match="n_modes"):
+        flexible.beam_link(L, STRIP, n_modes=7)
+    with pytest.raises(ValueError, match="length"):
+        flexible.beam_link(-1.0, STRIP)
+    with pytest.raises(ValueError, match="BeamSection.E"):
+        flexible.BeamSection(E=-1, G=1, rho=1, A=1, Iy=1, Iz=1, J=1)
+    model = _core.Model()
+    mbs = model.add_multibody("mb")
+    b = _core.BodyParams()
+    b.name, b.flex = "x", link.flexible_data()
+    ib = mbs.add_body(b)
+    j = _core.JointParams()
+    j.name, j.i, j.j = "bad", _core.Marker(ib, node=99), _core.Marker(_core.GROUND)
+    with pytest.raises(ValueError, match="node 99"):
+        mbs.add_joint(j)
