@@ -779,7 +779,8 @@ def joint_irregularity(x: Any, *, step: float = 0.0, sag: float = 0.0, width: fl
     """Deterministic irregularity at the span joints x_j = first_joint + j spacing, in m.
 
     * ``step``: height difference between neighbouring spans at a joint; spans are alternately
-      +step/2 and -step/2 (bounded, no staircase), joined by a half-cosine ramp of length
+      +step/2 and -step/2 (span 0, starting at ``first_joint``, is +step/2; bounded, no
+      staircase), joined by a half-cosine ramp of length
       ``width`` centred on the joint (C¹).
     * ``sag``: a dip of depth ``sag`` at every joint, 0.5 sag (1 + cos(2π (x - x_j)/width))
       over |x - x_j| < width/2 (C¹).
