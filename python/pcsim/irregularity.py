@@ -61,8 +61,8 @@ TABLE2: Dict[str, Tuple[float, float, float]] = {
 # Factor from alpha's unit to m^2 per (cycle/m): alpha [unit/(cycle/m)] / (n^N + beta^N).
 ALPHA_UNITS: Dict[str, float] = {"m2": 1.0, "cm2": 1e-4, "mm2": 1e-6}
 
-# ISO 8608: reference spatial frequency and class values G_d(n0) in m^3, the geometric
-# means of each class range (ISO 8608:2016, Table F.1 / the 1995 edition's Table 1).
+# ISO 8608 road classes: reference spatial frequency n0 = 0.1 cycle/m and class values
+# G_d(n0) in m^3, the geometric means of the class ranges (model notes §2.6), not the bounds.
 ISO8608_N0 = 0.1
 ISO8608_CLASSES: Dict[str, float] = {
     c: 16e-6 * 4.0 ** i for i, c in enumerate("ABCDEFGH")
@@ -448,8 +448,7 @@ def _bin_integrals(spectrum: Spectrum, a: np.ndarray, b: np.ndarray) -> np.ndarr
                             + spectrum._eval(b))
 
 
-# Sample block and component chunk of the harmonic sum (memory ~ 100 MB at most).
-_HARMONIC_BLOCK = 256
+# Component chunk of the harmonic sum (bounds the memory to some 100 MB).
 _HARMONIC_CHUNK = 4096
 
 
@@ -467,7 +466,9 @@ def _harmonic_sum(amp: np.ndarray, freq: np.ndarray, phase: np.ndarray, x0: floa
     three small phase tables, so the work is one pair of real matrix products per component
     chunk (BLAS) plus elementwise products; the trigonometric calls are few.
     """
-    m = min(_HARMONIC_BLOCK, n_samples)
+    # Block length m ~ sqrt(n_samples) balances the m trigonometric calls per component
+    # against the n_samples / m products; 64-512 measured fastest (BLAS block sizes).
+    m = int(min(n_samples, min(512, max(64, round(math.sqrt(n_samples))))))
     n_blocks = -(-n_samples // m)
     q = int(math.ceil(math.sqrt(n_blocks)))
     b1, b2 = np.arange(q), np.arange(-(-n_blocks // q))

@@ -20,6 +20,7 @@ half width) to N_MIN and N_MAX, where the estimate averages the generated spectr
 zero outside the generated band and is biased low by construction.
 """
 
+import functools
 import math
 
 import numpy as np
@@ -78,28 +79,39 @@ def welch(z):
                         noverlap=NPERSEG // 2, detrend="constant", scaling="density")
 
 
-def welch_dof(n_samples, n_bins, n_seeds):
-    """Equivalent chi-square dof of a Welch estimate averaged over n_bins adjacent bins and
-    n_seeds independent records, for a locally white Gaussian process.
+@functools.lru_cache(maxsize=None)
+def _overlap_spectral_correlation(n_samples):
+    """|rho(d, m)|^2 for the segment offsets d of one record and all bin distances m.
 
-    Cov(|Y_a(k)|^2, |Y_b(l)|^2) / Var = |sum_j w_j w_{j+d} exp(-2 pi i (k-l) j / N)|^2 / (sum w^2)^2
-    with d the offset of segments a and b; nu = 2 / relative variance of the average.
+    rho(d, m) = sum_j w_j w_{j+d} exp(-2 pi i m j / N) / sum w^2, the correlation of the Hann
+    DFT coefficients of two segments d samples apart, m bins apart (white input): the DFT of
+    the lagged window product.
     """
     w = signal.get_window("hann", NPERSEG)
     step = NPERSEG - NPERSEG // 2
     K = (n_samples - NPERSEG) // step + 1
-    j = np.arange(NPERSEG)
+    rows = []
+    for s in range(K):
+        d = s * step
+        prod = np.zeros(NPERSEG)
+        if d < NPERSEG:
+            prod[: NPERSEG - d] = w[: NPERSEG - d] * w[d:]
+        rows.append(np.abs(np.fft.fft(prod)) ** 2 / np.sum(w * w) ** 2)
+    return K, np.array(rows)
+
+
+def welch_dof(n_samples, n_bins, n_seeds):
+    """Equivalent chi-square dof of a Welch estimate averaged over n_bins adjacent bins and
+    n_seeds independent records, for a locally white Gaussian process.
+
+    Cov(|Y_a(k)|^2, |Y_b(l)|^2) / Var = |rho(d_ab, k - l)|^2, so the relative variance of the
+    average is sum over segment and bin pairs of |rho|^2 / (K B)^2 / seeds, and nu = 2 / it.
+    """
+    K, rho2 = _overlap_spectral_correlation(n_samples)
     m = np.arange(n_bins)
-    total = 0.0
-    for s in range(-(K - 1), K):
-        d = abs(s) * step
-        if d >= NPERSEG:
-            continue
-        prod = w[: NPERSEG - d] * w[d:]
-        rho = np.abs(np.exp(-2j * np.pi * np.outer(m, j[: NPERSEG - d]) / NPERSEG) @ prod)
-        rho2 = (rho / np.sum(w * w)) ** 2
-        weights = np.where(m == 0, n_bins, 2 * (n_bins - m))  # pairs at bin distance m
-        total += (K - abs(s)) * np.sum(weights * rho2)
+    pairs_m = np.where(m == 0, n_bins, 2 * (n_bins - m))        # bin pairs at distance m
+    pairs_s = np.where(np.arange(K) == 0, K, 2 * (K - np.arange(K)))  # segment pairs
+    total = pairs_s @ rho2[:, :n_bins] @ pairs_m
     rel_var = total / (K * n_bins) ** 2 / n_seeds
     return 2.0 / rel_var, K
 
@@ -108,6 +120,22 @@ def third_octave_bands():
     edges = N_MIN * 2.0 ** (np.arange(0, 40) / 3.0)
     edges = edges[edges < N_MAX * (1 - 1e-9)]
     return list(zip(edges, np.append(edges[1:], N_MAX)))
+
+
+def test_welch_dof_against_white_noise_monte_carlo():
+    """The dof formula predicts the scatter of band averages of Welch estimates: 400 white
+    Gaussian records, bands of 1, 4 and 40 bins; the sample variance of 400 values is known
+    to about +-7 % (chi-square with 399 dof), 25 % is the tolerance."""
+    rng = np.random.default_rng(0)
+    n = int(round(LENGTH / DX)) + 1
+    P = np.array([welch(rng.standard_normal(n))[1] for _ in range(400)])
+    for nb in (1, 4, 40):
+        band = P[:, 100:100 + nb].mean(axis=1)
+        rel_var = band.var(ddof=1) / band.mean() ** 2
+        nu, _ = welch_dof(n, nb, 1)
+        assert rel_var == pytest.approx(2.0 / nu, rel=0.25), (nb, rel_var, 2.0 / nu)
+    # The naive count 2 x segments x bins would claim twice the dof for wide bands.
+    assert welch_dof(n, 40, 1)[0] < 0.6 * 2 * 14 * 40
 
 
 @pytest.mark.parametrize("generator", list(GENERATORS))
