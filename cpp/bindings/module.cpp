@@ -316,6 +316,11 @@ PYBIND11_MODULE(_core, m) {
         return csc_tuple(md.pattern(), v);
       })
       .def("initial_guess", [](const Model& md) { return to_array(md.initial_guess()); })
+      .def("evaluate_outputs", [](const Model& md, double t, const Vec& y, const Vec& yp) {
+        std::vector<double> out(md.output_info().size());
+        md.evaluate_outputs(t, vec_ptr(y, md.size(), "y"), vec_ptr(yp, md.size(), "yp"), out.data());
+        return to_array(out);
+      }, "the named outputs (output_names) at (t, y, y')")
       .def_property_readonly("output_names", [](const Model& md) {
         std::vector<std::string> v;
         for (auto& o : md.output_info()) v.push_back(o.name);

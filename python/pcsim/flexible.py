@@ -127,6 +127,10 @@ class FlexibleLink:
     def mass(self):
         return float(self.point_mass.sum())
 
+    def node_at(self, distance: float) -> int:
+        """Index of the node nearest to `distance` from the link's start."""
+        return int(np.argmin(np.abs(self.node_x[:, 0] + self.length / 2 - distance)))
+
     def mode_table(self) -> str:
         """Printable table: mode, kind, frequency, boundary set."""
         rows = [f"{'mode':>4}  {'kind':<14} {'f (Hz)':>10}  boundary nodes"]
@@ -152,8 +156,13 @@ class FlexibleLink:
 
 
 def beam_link(length, section: BeamSection, n_elements=10, n_modes=4, kind="craig-bampton",
-              boundary_nodes=(0, -1), n_fixed_interface=None, damping_ratio=0.0) -> FlexibleLink:
+              boundary_nodes=(0, -1), n_fixed_interface=None, damping_ratio=0.0,
+              stations=()) -> FlexibleLink:
     """Mesh a straight link along body x in [-L/2, L/2] and compute its modal basis.
+
+    ``stations`` are distances from the link's start (in (0, L)) that must be nodes (joints
+    between the ends, added to the Craig-Bampton boundary); the elements are spread over the
+    segments in proportion to length.
 
     ``boundary_nodes`` (node indices, negative from the end) are the Craig-Bampton boundary
     (the joint nodes); ``n_fixed_interface`` fixed-interface modes (default ``n_modes``) are
@@ -170,18 +179,28 @@ def beam_link(length, section: BeamSection, n_elements=10, n_modes=4, kind="crai
         raise ValueError(f"kind: must be 'free' or 'craig-bampton', got {kind!r}")
     if not (0 <= damping_ratio < 1):
         raise ValueError(f"damping_ratio: must be in [0, 1), got {damping_ratio!r}")
+    cuts = sorted(float(c) for c in stations)
+    if any(not (0 < c < length) for c in cuts):
+        raise ValueError(f"stations: must lie strictly inside (0, {length}), got {cuts}")
+    bounds = [0.0, *cuts, float(length)]
+    xs = [0.0]
+    for a, b in zip(bounds[:-1], bounds[1:]):
+        k = max(1, round(n_elements * (b - a) / length))
+        xs.extend(np.linspace(a, b, k + 1)[1:])
+    xs = np.array(xs) - length / 2
+    n_elements = len(xs) - 1
     nn = n_elements + 1
     ndof = 6 * nn
-    l = length / n_elements
-    xs = np.linspace(-length / 2, length / 2, nn)
     node_x = np.column_stack([xs, np.zeros(nn), np.zeros(nn)])
     K = np.zeros((ndof, ndof))
     Mt = np.zeros((ndof, ndof))
     pm, px, pN = [], [], []
     gp, gw = _GAUSS
-    ke = _element_stiffness(section, l)
     mu = section.rho * section.A
+    lengths = np.diff(xs)
     for e in range(n_elements):
+        l = lengths[e]
+        ke = _element_stiffness(section, l)
         dofs = np.arange(6 * e, 6 * e + 12)
         K[np.ix_(dofs, dofs)] += ke
         for xg, wg in zip(gp, gw):
@@ -195,8 +214,9 @@ def beam_link(length, section: BeamSection, n_elements=10, n_modes=4, kind="crai
             px.append([xs[e] + xi * l, 0.0, 0.0])
             pN.append(N)
     # rotary inertia of the cross sections, lumped at the nodes (tributary length)
-    trib = np.full(nn, l)
-    trib[0] = trib[-1] = l / 2
+    trib = np.zeros(nn)
+    trib[:-1] += lengths / 2
+    trib[1:] += lengths / 2
     node_inertia = np.zeros((nn, 3, 3))
     Mr = np.zeros((ndof, ndof))
     for n in range(nn):
@@ -209,7 +229,9 @@ def beam_link(length, section: BeamSection, n_elements=10, n_modes=4, kind="crai
     link = FlexibleLink(length=float(length), section=section, node_x=node_x, K=K, M=M,
                         point_mass=np.array(pm), point_x=np.array(px), point_N=np.array(pN),
                         node_inertia=node_inertia, kind=kind, damping_ratio=float(damping_ratio))
-    bnodes = tuple(sorted({b % nn for b in boundary_nodes}))
+    # joints between the ends (stations) are part of the Craig-Bampton boundary too
+    station_nodes = {int(np.argmin(np.abs(xs + length / 2 - c))) for c in cuts}
+    bnodes = tuple(sorted({b % nn for b in boundary_nodes} | station_nodes))
     link.boundary_nodes = bnodes if kind == "craig-bampton" else ()
     if kind == "free":
         basis = np.eye(ndof)

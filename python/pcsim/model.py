@@ -90,12 +90,42 @@ def _busbar_params(b: Mapping[str, Any], load: Mapping[str, Any] | None = None
     return p
 
 
-def build_model(cfg: Any) -> _core.Model:
-    """The C++ model described by a validated configuration (not yet finalized)."""
+def _contact_params(c: Mapping[str, Any], gap0: float | None = None) -> _core.ContactParams:
+    p = _core.ContactParams()
+    p.stiffness, p.damping = c["stiffness"], c["damping"]
+    p.gap0 = c["gap0"] if gap0 is None else gap0
+    return p
+
+
+def _add_pantograph(model: _core.Model, beam: Any, v: Mapping[str, Mapping[str, Any]],
+                    preload: float | None = None, **kw: Any):
+    """Pantograph on a fixed base whose strip touches the busbar at load.x0 at t = 0; the
+    busbar surface is at y = strip height + contact.gap0 (touching by default)."""
+    from .pantograph import add_pantograph, geometry
+
+    p = dict(v["pantograph"])
+    if preload is not None:
+        p["spring_preload"] = preload
+    geo = geometry(p)
+    mbs = model.add_multibody("panto", [0.0, 0.0, -9.81])
+    origin = [v["load"]["x0"] - geo.S[0], 0.0, 0.0]
+    panto = add_pantograph(_core, mbs, p, origin=origin, **kw)
+    contact = _contact_params(v["contact"], gap0=geo.S[1] + v["contact"]["gap0"])
+    model.add_marker_contact("contact", beam, mbs, panto.strip_marker, v["load"]["x0"],
+                             v["load"]["speed"], contact)
+    return mbs, panto
+
+
+def build_model(cfg: Any, preload: float | None = None, **kw: Any) -> _core.Model:
+    """The C++ model described by a validated configuration (not yet finalized). For the
+    multibody pantograph, `preload` overrides pantograph.spring_preload."""
     v = _values(cfg)
     model = _core.Model()
     load = v["load"]
     beam = model.add_busbar("busbar", _busbar_params(v["busbar"], load))
+    if load["kind"] == "pantograph":
+        _add_pantograph(model, beam, v, preload, **kw)
+        return model
     if load["kind"] == "moving_force":
         model.add_moving_force("load", beam, load["x0"], load["speed"], load["force"])
     elif load["kind"] == "oscillator":
@@ -132,12 +162,57 @@ def solver_options(cfg: Any) -> _core.SolverOptions:
     return o
 
 
+def static_contact_force(cfg: Any, preload: float, **kw: Any) -> tuple[float, np.ndarray]:
+    """Contact force (N) at the static equilibrium of pantograph + busbar for a spring
+    preload, and that equilibrium state."""
+    model = build_model(cfg, preload=preload, **kw)
+    model.finalize()
+    integ = _core.Integrator(model, solver_options(cfg))
+    try:
+        y, _ = integ.solve_static(model, 0.0, model.initial_guess())
+    except RuntimeError as exc:
+        raise RuntimeError(f"pantograph static equilibrium (spring preload {preload:.6g} N): "
+                           f"{exc}") from None
+    out = model.evaluate_outputs(0.0, y, np.zeros(model.size))
+    return float(out[list(model.output_names).index("contact_force")]), np.array(y)
+
+
+def calibrate_preload(cfg: Any, tol: float = 1e-4, max_iter: int = 20, **kw: Any) -> dict[str, Any]:
+    """Pantograph-spring preload that gives pantograph.static_contact_force at the static
+    equilibrium of pantograph + busbar (secant iteration on full static solves; the force is
+    nearly linear in the preload, so two or three solves suffice). Raises RuntimeError if
+    it does not converge."""
+    v = _values(cfg)
+    target = v["pantograph"]["static_contact_force"]
+    p0 = v["pantograph"]["spring_preload"]
+    if p0 == 0.0:  # a scale for the first secant step: the strip force times a lever ratio
+        p0 = 5.0 * target
+    p1 = p0 * 1.2 + 10.0
+    f0, _ = static_contact_force(cfg, p0, **kw)
+    f1, y1 = static_contact_force(cfg, p1, **kw)
+    for it in range(2, max_iter):
+        if abs(f1 - target) < tol:
+            return {"preload": p1, "contact_force": f1, "solves": it, "state": y1}
+        if f1 == f0:
+            break
+        p0, f0, p1 = p1, f1, p1 + (target - f1) * (p1 - p0) / (f1 - f0)
+        f1, y1 = static_contact_force(cfg, p1, **kw)
+    raise RuntimeError(f"pantograph.spring_preload: calibration to {target} N did not converge "
+                       f"(last preload {p1:.6g} N gave {f1:.6g} N)")
+
+
 def simulate(cfg: Any, progress: Callable[[float, float], Any] | None = None,
              options: _core.SolverOptions | None = None) -> SimulationResult:
     """Run one simulation of a validated config. Failures come back as status 'failed' with
     the time and reason in `message` and everything computed up to then in the arrays."""
     t0 = _time.perf_counter()
-    model = build_model(cfg)
+    v = _values(cfg)
+    calib = None
+    if v["load"]["kind"] == "pantograph":
+        calib = calibrate_preload(cfg)
+        model = build_model(cfg, preload=calib["preload"])
+    else:
+        model = build_model(cfg)
     model.finalize()
     opts = options if options is not None else solver_options(cfg)
     res = _core.Integrator(model, opts).run(progress)
@@ -147,7 +222,12 @@ def simulate(cfg: Any, progress: Callable[[float, float], Any] | None = None,
     units = dict(zip(names, res.output_units))
     desc = dict(zip(names, res.output_descriptions))
     states = res.states if opts.store_states else None
+    stats = dict(res.stats)
+    if calib is not None:
+        stats["pantograph_spring_preload"] = calib["preload"]
+        stats["static_contact_force"] = calib["contact_force"]
+        stats["calibration_solves"] = calib["solves"]
     return SimulationResult(time=np.array(res.t), signals=signals, units=units,
-                            descriptions=desc, stats=dict(res.stats), status=res.status,
+                            descriptions=desc, stats=stats, status=res.status,
                             message=res.message, wall_time=_time.perf_counter() - t0,
                             events=list(res.events), states=states)

@@ -12,6 +12,11 @@ namespace {
 // largest element: a 6-row joint between two bodies with kMaxModes modes each
 constexpr int kMaxBlock = 13 + 2 * kMaxModes;
 constexpr int kMaxLocal = 2 * kMaxBlock + 12;
+// Jacobians by forward AD with the narrowest dual that holds the element's unknowns: the
+// cost of an operation grows with the width (a rigid body has 14 unknowns, a joint between
+// two rigid bodies up to 38, one with flexible bodies up to kMaxLocal).
+using AD16 = ad::Dual<double, 16>;
+using AD40 = ad::Dual<double, 40>;
 using AD = ad::Dual<double, kMaxLocal>;
 
 int n_rows(JointType t) {
@@ -162,10 +167,17 @@ MarkerShape marker_shape(const BodyParams* b, const Marker& m) {
   if (m.node >= static_cast<int>(f.node_x.size()))
     throw std::invalid_argument("body '" + b->name + "': marker node " + std::to_string(m.node) +
                                 " does not exist (" + std::to_string(f.node_x.size()) + " nodes)");
+  // a point at offset s from the node, carried by the node's cross section: its elastic
+  // displacement is phi q + (psi q) x s, i.e. shapes phi_j + psi_j x s
   const int nf = f.n_modes;
-  ms.s0 = f.node_x[m.node];
+  ms.s0 = add(f.node_x[m.node], m.s);
   ms.phi.assign(f.node_phi.begin() + m.node * 3 * nf, f.node_phi.begin() + (m.node + 1) * 3 * nf);
   ms.psi.assign(f.node_psi.begin() + m.node * 3 * nf, f.node_psi.begin() + (m.node + 1) * 3 * nf);
+  for (int j = 0; j < nf; ++j) {
+    const V3<double> psi{ms.psi[j], ms.psi[nf + j], ms.psi[2 * nf + j]};
+    const V3<double> d = cross(psi, m.s);
+    for (int i = 0; i < 3; ++i) ms.phi[i * nf + j] += d[i];
+  }
   return ms;
 }
 
@@ -200,6 +212,8 @@ class Element {
   virtual ~Element() = default;
   std::vector<Index> idx;  // global unknowns = rows of the element, in local order
   virtual void eval(double t, const double* y, const double* yp, double* r) const = 0;
+  virtual void eval(double t, const AD16* y, const AD16* yp, AD16* r) const = 0;
+  virtual void eval(double t, const AD40* y, const AD40* yp, AD40* r) const = 0;
   virtual void eval(double t, const AD* y, const AD* yp, AD* r) const = 0;
 };
 
@@ -210,6 +224,12 @@ class ElementT : public Element {
  public:
   void eval(double t, const double* y, const double* yp, double* r) const override {
     static_cast<const Derived*>(this)->template run<double>(t, y, yp, r);
+  }
+  void eval(double t, const AD16* y, const AD16* yp, AD16* r) const override {
+    static_cast<const Derived*>(this)->template run<AD16>(t, y, yp, r);
+  }
+  void eval(double t, const AD40* y, const AD40* yp, AD40* r) const override {
+    static_cast<const Derived*>(this)->template run<AD40>(t, y, yp, r);
   }
   void eval(double t, const AD* y, const AD* yp, AD* r) const override {
     static_cast<const Derived*>(this)->template run<AD>(t, y, yp, r);
@@ -407,9 +427,15 @@ class JointElement : public ElementT<JointElement> {
   }
 
   template <class S>
-  void run(double t, const S* y, const S*, S* r) const {
-    // the q's of both bodies and t (for Phi_t of driven joints)
-    constexpr int kQ = 2 * (7 + kMaxModes) + 1;
+  void run(double t, const S* y, const S* yp, S* r) const {
+    // inner duals over the q's of both bodies and t (for Phi_t of driven joints)
+    if (nfi_ + nfj_ == 0)
+      run_q<S, 15>(t, y, yp, r);
+    else
+      run_q<S, 2 * (7 + kMaxModes) + 1>(t, y, yp, r);
+  }
+  template <class S, int kQ>
+  void run_q(double t, const S* y, const S*, S* r) const {
     using D = ad::Dual<S, kQ>;
     const int nqi = mi_ ? 7 + nfi_ : 0, nqj = mj_ ? 7 + nfj_ : 0;
     const int oi = 0, oj = bi(), ol = bi() + bj(), om = ol + m_, tvar = nqi + nqj;
@@ -745,21 +771,35 @@ void MultibodySystem::residual(double t, const double* y, const double* yp, doub
   }
 }
 
+namespace {
+template <class ADn>
+void element_jacobian(const Element& e, double t, const double* y, const double* yp, double cj,
+                      JacobianSink& J) {
+  const int n = static_cast<int>(e.idx.size());
+  std::vector<ADn> yl(n), ypl(n), rl(n);  // wide duals: keep off the stack
+  for (int k = 0; k < n; ++k) {
+    yl[k] = ADn::variable(y[e.idx[k]], k);
+    ypl[k] = ADn(yp[e.idx[k]]);
+    ypl[k].d[k] = cj;  // seeds dF/dy + cj dF/dy' in one pass
+  }
+  e.eval(t, yl.data(), ypl.data(), rl.data());
+  for (int a = 0; a < n; ++a)
+    for (int k = 0; k < n; ++k)
+      if (rl[a].d[k] != 0.0) J.add(e.idx[a], e.idx[k], rl[a].d[k]);
+}
+}  // namespace
+
 void MultibodySystem::jacobian(double t, const double* y, const double* yp, double cj,
                                JacobianSink& J) const {
   build_elements();
-  std::vector<AD> yl(kMaxLocal), ypl(kMaxLocal), rl(kMaxLocal);  // large: keep off the stack
   for (auto& e : elements_) {
-    const int n = static_cast<int>(e->idx.size());
-    for (int k = 0; k < n; ++k) {
-      yl[k] = AD::variable(y[e->idx[k]], k);
-      ypl[k] = AD(yp[e->idx[k]]);
-      ypl[k].d[k] = cj;  // seeds dF/dy + cj dF/dy' in one pass
-    }
-    e->eval(t, yl.data(), ypl.data(), rl.data());
-    for (int a = 0; a < n; ++a)
-      for (int k = 0; k < n; ++k)
-        if (rl[a].d[k] != 0.0) J.add(e->idx[a], e->idx[k], rl[a].d[k]);
+    const size_t n = e->idx.size();
+    if (n <= 16)
+      element_jacobian<AD16>(*e, t, y, yp, cj, J);
+    else if (n <= 40)
+      element_jacobian<AD40>(*e, t, y, yp, cj, J);
+    else
+      element_jacobian<AD>(*e, t, y, yp, cj, J);
   }
 }
 

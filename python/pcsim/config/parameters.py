@@ -260,10 +260,13 @@ LOAD = Section(
     "load",
     "What moves along the busbar: a constant force or a pantograph (oscillator).",
     (
-        Param("kind", str, "-", default="moving_force", choices=("moving_force", "oscillator"),
+        Param("kind", str, "-", default="moving_force",
+              choices=("moving_force", "oscillator", "pantograph"),
               doc=("'moving_force': a constant force `force` moving at `speed`; "
                    "'oscillator': the lumped-mass pantograph of [oscillator] in "
-                   "penalty contact with the busbar (see [contact]).")),
+                   "penalty contact with the busbar (see [contact]); 'pantograph': the "
+                   "multibody pantograph of [pantograph] (rigid or rigid-flexible) on a "
+                   "fixed base, in penalty contact with the busbar.")),
         Param("speed", float, "m/s", default=REQUIRED, gt=0.0,
               note="a speed of zero never crosses the busbar", doc=(
                   "Constant speed of the contact point along the busbar. Give exactly "
@@ -318,6 +321,138 @@ OSCILLATOR = Section(
     ),
     active_when=("load.kind", "oscillator"),
     checks=(_check_oscillator_lengths,),
+)
+
+
+# ---------------------------------------------------------------------------
+# [pantograph]
+
+_T1 = ("The paper's Table 1 (pantograph parameters) is missing from our copy (model notes "
+       "2.2); ")
+
+
+def _pt(name, default, doc):
+    return Param(name, list, "m", default=default, min_len=2, max_len=2, doc=doc)
+
+
+def _tube(link, d, w, basis):
+    return (
+        Param(f"{link}_diameter", float, "m", default=d, gt=0.0, doc=(
+            f"Outer diameter of the {link.replace('_', ' ')} tube. Default {d * 1e3:g} mm: "
+            + basis)),
+        Param(f"{link}_wall", float, "m", default=w, gt=0.0, doc=(
+            f"Wall thickness of the {link.replace('_', ' ')} tube. Default {w * 1e3:g} mm: "
+            + basis)),
+    )
+
+
+def _check_pantograph(v: Values) -> Errors:
+    """The linkage must be a proper four-bar and parallelogram, tubes not solid beyond."""
+    import numpy as np
+    for link in ("lower_frame", "upper_frame", "support_rod", "steady_rod"):
+        d, w = v[f"pantograph.{link}_diameter"], v[f"pantograph.{link}_wall"]
+        if w > d / 2:
+            yield (f"pantograph.{link}_wall", f"must be <= half the diameter ({d / 2:g} m), got {w:g}")
+    B, C = np.array(v["pantograph.knee"]), np.array(v["pantograph.head_pivot"])
+    D = np.array(v["pantograph.rod_base"])
+    if np.linalg.norm(B) < 1e-3:
+        yield ("pantograph.knee", "must differ from the pivot A at the origin")
+    if np.linalg.norm(B - C) < 1e-3:
+        yield ("pantograph.head_pivot", "must differ from the knee")
+    if np.linalg.norm(D) < 1e-3:
+        yield ("pantograph.rod_base", "must differ from the pivot A at the origin")
+
+
+PANTOGRAPH = Section(
+    "pantograph",
+    "The monorail pantograph of the paper (section 2.1, Figs. 1 and 3) as a multibody system "
+    "(pcsim.pantograph): base, lower frame, upper frame, support rod, steady rod, "
+    "pantograph-head base, strip base, pantograph spring, damping cylinder, head spring. The "
+    "linkage moves in the horizontal plane; points are given in the base frame at the working "
+    "position (x along the track, y toward the busbar, lower-frame pivot A at the origin). "
+    + _T1 + "every geometric, mass and section value below is an assumed value of a side "
+    "collector of this size, to be replaced by the manufacturer's data.",
+    (
+        Param("model", str, "-", default="rigid", choices=("rigid", "rigid-flexible"), doc=(
+            "'rigid': all bodies rigid; 'rigid-flexible': support rod, lower frame, upper "
+            "frame and steady rod flexible (floating frame of reference, modal coordinates), "
+            "base, head base and strip base rigid, as in the paper.")),
+        Param("static_contact_force", float, "N", default=58.68, gt=0.0, doc=(
+            "Static contact force the pantograph spring preload is calibrated to (static "
+            "equilibrium of pantograph + busbar). Default 58.68 N: the paper's mean contact "
+            "force (Tables 4-7).")),
+        Param("spring_preload", float, "N", default=0.0, doc=(
+            "Tension of the pantograph spring at the working position. Calibrated by "
+            "pcsim (pcsim.model.calibrate_preload) so that the static contact force is "
+            "static_contact_force; the value here is only the starting guess.")),
+        _pt("knee", [0.36, 0.18], "Knee B (lower/upper frame hinge). Default: assumed, a "
+            "0.40 m lower frame at 27 degrees, reach of a side collector about 0.5 m."),
+        _pt("head_pivot", [0.02, 0.42], "Head-base pivot C at the upper frame's end. Default: "
+            "assumed, a 0.42 m upper frame folding back over the base."),
+        _pt("rod_base", [0.06, -0.04], "Support-rod pivot D on the base. Default: assumed, "
+            "gives a four-bar A-B-E-D with a transmission angle of about 63 degrees at E."),
+        Param("upper_extension", float, "m", default=0.06, gt=0.0, doc=(
+            "Length of the upper frame beyond the knee, to the support-rod joint E. "
+            "Default: assumed.")),
+        Param("head_drop", float, "m", default=0.06, gt=0.0, doc=(
+            "Offset (-y) of the steady-rod joints F (on the lower frame at the knee) and G "
+            "(on the head base) from B and C: parallelogram B-C-G-F. Default: assumed.")),
+        Param("strip_height", float, "m", default=0.08, gt=0.0, doc=(
+            "Strip contact surface above the head pivot C (in y). Default: assumed.")),
+        Param("strip_length", float, "m", default=0.4, gt=0.0, doc=(
+            "Length of head base and strip along the track (their inertia). Default: "
+            "assumed, typical collector shoe length.")),
+        _pt("spring_lever", [-0.06, -0.03], "Pantograph spring's end on the lower frame (a "
+            "lever behind A). Default: assumed."),
+        _pt("spring_anchor", [-0.06, -0.25], "Pantograph spring's end on the base. Default: "
+            "assumed; with the lever, a tension spring lifting the frame."),
+        Param("spring_stiffness", float, "N/m", default=5000.0, ge=0.0, doc=(
+            "Pantograph spring stiffness. Default: assumed, gives a soft characteristic "
+            "(about 10^2 N/m at the strip), as collectors aim at a near-constant force.")),
+        _pt("damper_arm", [0.12, 0.06], "Damping cylinder's end on the lower frame. Default: "
+            "assumed."),
+        _pt("damper_base", [0.14, -0.06], "Damping cylinder's end on the base. Default: "
+            "assumed."),
+        Param("damper_damping", float, "N s/m", default=150.0, ge=0.0, doc=(
+            "Damping coefficient of the damping cylinder (positive-pole pantograph, paper "
+            "2.1). Default: assumed.")),
+        Param("head_spring_stiffness", float, "N/m", default=8000.0, ge=0.0, doc=(
+            "Head suspension between head base and strip base (along y). Default: assumed, "
+            "order of collector-head springs. Its preload is the static contact force, so "
+            "that the strip sits at its working position under the static force.")),
+        Param("head_spring_damping", float, "N s/m", default=20.0, ge=0.0, doc=(
+            "Head suspension damping. Default: assumed.")),
+        Param("head_mass", float, "kg", default=2.5, gt=0.0, doc=(
+            "Pantograph-head base mass. Default: assumed.")),
+        Param("strip_mass", float, "kg", default=1.8, gt=0.0, doc=(
+            "Strip base with carbon strip. Default: assumed.")),
+        Param("base_mass", float, "kg", default=8.0, gt=0.0, doc=(
+            "Base (welded to the bogie frame or the ground). Default: assumed.")),
+        Param("E", float, "Pa", default=210e9, gt=0.0, doc=(
+            "Young's modulus of the frame tubes. Default: steel, EN 1993-1-1 3.2.6.")),
+        Param("G", float, "Pa", default=81e9, gt=0.0, doc=(
+            "Shear modulus of the frame tubes. Default: steel, EN 1993-1-1 3.2.6.")),
+        Param("density", float, "kg/m^3", default=7850.0, gt=0.0, doc=(
+            "Density of the frame tubes. Default: steel, EN 1991-1-1 Table A.4.")),
+        *_tube("lower_frame", 0.05, 0.003, "assumed, the main arm carries the spring torque."),
+        *_tube("upper_frame", 0.04, 0.0025, "assumed."),
+        *_tube("support_rod", 0.02, 0.002, "assumed."),
+        *_tube("steady_rod", 0.016, 0.002, "assumed."),
+        Param("n_elements", int, "-", default=8, ge=1, doc=(
+            "Beam elements per flexible link (rigid-flexible model). Default: assumed; the "
+            "link frequencies change < 0.1 % from 8 to 16 elements (tests).")),
+        Param("n_modes", int, "-", default=4, ge=0, le=6, doc=(
+            "Modes kept per flexible link (Craig-Bampton, orthonormalised). Default: "
+            "assumed, 4.")),
+        Param("mode_kind", str, "-", default="craig-bampton", choices=("craig-bampton", "free"),
+              doc=("Modal basis of the flexible links: Craig-Bampton with the joint nodes as "
+                   "boundary (default) or free-free modes.")),
+        Param("modal_damping", float, "-", default=0.02, ge=0.0, lt=1.0, doc=(
+            "Modal damping ratio of every flexible mode. Default: assumed, 2 % (welded steel "
+            "frames, 1-3 %).")),
+    ),
+    active_when=("load.kind", "pantograph"),
+    checks=(_check_pantograph,),
 )
 
 
@@ -380,4 +515,5 @@ LIMITS = Section(
 )
 
 
-SCHEMA = Schema((SIMULATION, SOLVER, BUSBAR, LOAD, OSCILLATOR, CONTACT, OUTPUT, LIMITS))
+SCHEMA = Schema((SIMULATION, SOLVER, BUSBAR, LOAD, OSCILLATOR, PANTOGRAPH, CONTACT, OUTPUT,
+                 LIMITS))

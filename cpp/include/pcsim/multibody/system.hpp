@@ -61,8 +61,9 @@ struct BodyParams {
 
 struct Marker {
   int body = kGround;     // body index or kGround
-  V3<double> s{0, 0, 0};  // position in the body frame (world frame for the ground)
-  int node = -1;          // flexible body: attached to this FE node (s is then ignored)
+  V3<double> s{0, 0, 0};  // position in the body frame (world frame for the ground); with a
+                          // node: offset from the node, carried by its cross section
+  int node = -1;          // flexible body: attached to this FE node
 };
 
 enum class JointType { Spherical, Revolute, PointInPlane, Fixed, Prismatic, Prescribed, Driven };
