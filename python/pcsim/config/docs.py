@@ -57,11 +57,14 @@ def _allowed_text(param: Param) -> str:
     parts = []
     if param.choices:
         parts.append(", ".join(f"`{c!r}`" for c in param.choices))
+    if param.pattern is not None:
+        what = param.pattern_text or f"match `{param.pattern}`"
+        parts.append(("each must " if param.type is list else "must ") + what)
     bounds = param.bounds_text()
     if bounds:
         unit = "" if param.unit == "-" else f" {param.unit}"
         parts.append(("each " if param.type is list else "") + bounds + unit)
-    elif param.type in (float, list):
+    elif param.type is float or (param.type is list and param.item is float):
         parts.append("each finite" if param.type is list else "finite")
     if param.type is list and (param.min_len is not None or param.max_len is not None):
         parts.append(f"{param.length_text()} values")

@@ -13,6 +13,7 @@ from __future__ import annotations
 import difflib
 import math
 import numbers
+import re
 from collections.abc import Callable, Iterable, Iterator, Mapping
 from dataclasses import dataclass, field
 from typing import Any
@@ -46,8 +47,9 @@ class _Required:
 REQUIRED: Any = _Required()
 
 # Parameter types supported by the flat TOML structure.  ``list`` means
-# "list of float"; other element types have not been needed.
+# "list of float" unless ``Param.item`` names int or str.
 _TYPES = (float, int, str, bool, list)
+_ITEM_TYPES = (float, int, str)
 _TYPE_NAMES = {float: "float", int: "int", str: "string", bool: "bool", list: "list of float"}
 
 
@@ -100,14 +102,17 @@ class Param:
     Parameters
     ----------
     name : key inside its section.
-    type : ``float``, ``int``, ``str`` (enumeration, needs ``choices``),
-        ``bool`` or ``list`` (list of float).
+    type : ``float``, ``int``, ``str`` (an enumeration with ``choices``, or free
+        text matching ``pattern``), ``bool`` or ``list`` (of ``item``).
     unit : SI unit string, ``"-"`` for dimensionless.
     doc : description; state the basis of the default here.
     default : default value, or :data:`REQUIRED`.
     gt, ge, lt, le : bounds (exclusive / inclusive); applied to each element
         of a list.
     choices : allowed values of a ``str`` parameter.
+    pattern : regular expression a free-text ``str`` parameter (or each ``str``
+        list element) must match in full; ``pattern_text`` says it in words.
+    item : element type of a ``list``: ``float`` (default), ``int`` or ``str``.
     min_len, max_len : allowed list lengths.
     note : explanation appended to a bound violation message.
     alternative_for : makes this key an alternative spelling, in another
@@ -133,13 +138,22 @@ class Param:
     note: str = ""
     alternative_for: str | None = None
     per_primary: float = 1.0
+    pattern: str | None = None
+    pattern_text: str = ""
+    item: type = float
 
     def __post_init__(self) -> None:
         # Catch declaration mistakes at import time rather than at use.
         if self.type not in _TYPES:
             raise TypeError(f"{self.name}: unsupported parameter type {self.type!r}")
-        if (self.type is str) != (self.choices is not None):
-            raise TypeError(f"{self.name}: str parameters need choices (and only they)")
+        if self.item not in _ITEM_TYPES or (self.item is not float and self.type is not list):
+            raise TypeError(f"{self.name}: item must be float, int or str, and only for lists")
+        if self.choices is not None and self.type is not str:
+            raise TypeError(f"{self.name}: only str parameters take choices")
+        texts = self.type is str or (self.type is list and self.item is str)
+        if texts != ((self.choices is not None) != (self.pattern is not None)):
+            raise TypeError(f"{self.name}: str parameters need choices or a pattern "
+                            "(exactly one; and only str parameters take them)")
         if self.gt is not None and self.ge is not None:
             raise TypeError(f"{self.name}: give gt or ge, not both")
         if self.lt is not None and self.le is not None:
@@ -159,7 +173,18 @@ class Param:
 
     @property
     def type_name(self) -> str:
+        if self.type is list and self.item is not float:
+            return "list of " + _TYPE_NAMES[self.item]
         return _TYPE_NAMES[self.type]
+
+    def _check_text(self, value: Any) -> tuple[Any, str | None]:
+        """Validate one free-text string (scalar or list element) -> (value, reason)."""
+        if not isinstance(value, str):
+            return None, f"expected a string, got {format_value(value)}"
+        if not re.fullmatch(self.pattern, value):
+            what = self.pattern_text or f"match {self.pattern!r}"
+            return None, f"must {what}, got {format_value(value)}"
+        return value, None
 
     def bounds_text(self) -> str:
         """Bounds as text, e.g. ``"> 0"`` or ``">= 1 and <= 5"`` (no unit)."""
@@ -174,7 +199,8 @@ class Param:
 
     def _check_scalar_number(self, value: Any) -> tuple[Any, str | None]:
         """Validate one number (scalar or list element) -> (value, reason)."""
-        if self.type is int:
+        kind = self.item if self.type is list else self.type
+        if kind is int:
             if not isinstance(value, numbers.Integral) or isinstance(value, bool):
                 return None, f"expected an integer, got {format_value(value)}"
             value = int(value)
@@ -209,12 +235,16 @@ class Param:
 
         Returns ``(normalised_value, problems)`` where ``problems`` is a list
         of ``(key_suffix, reason)``; the suffix is ``""`` or ``"[i]"`` for a
-        list element.  Lists are normalised to tuples of float.
+        list element.  Lists are normalised to tuples (of float unless ``item``
+        says int or str).
         """
         if self.type is bool:
             if not isinstance(value, bool):
                 return None, [("", f"expected true or false, got {format_value(value)}")]
             return value, []
+        if self.type is str and self.pattern is not None:
+            checked, reason = self._check_text(value)
+            return checked, ([("", reason)] if reason else [])
         if self.type is str:
             if not isinstance(value, str) or value not in self.choices:
                 allowed = ", ".join(repr(c) for c in self.choices)
@@ -223,7 +253,8 @@ class Param:
         if self.type is list:
             # Accept tuples and numpy arrays too, for overrides from Python.
             if isinstance(value, (str, bytes, Mapping)) or not hasattr(value, "__iter__"):
-                return None, [("", f"expected a list of numbers, got {format_value(value)}")]
+                what = "strings" if self.item is str else "numbers"
+                return None, [("", f"expected a list of {what}, got {format_value(value)}")]
             items = list(value)
             problems = []
             if (self.min_len is not None and len(items) < self.min_len) or (
@@ -231,8 +262,9 @@ class Param:
             ):
                 problems.append(("", f"expected {self.length_text()} values, got {len(items)}"))
             out = []
+            check = self._check_text if self.item is str else self._check_scalar_number
             for i, item in enumerate(items):
-                checked, reason = self._check_scalar_number(item)
+                checked, reason = check(item)
                 if reason:
                     problems.append((f"[{i}]", reason))
                 out.append(checked)

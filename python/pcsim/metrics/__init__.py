@@ -1,5 +1,22 @@
-"""Post-processing metrics (pure numpy: usable on simulated and measured data)."""
+"""Post-processing metrics (numpy/scipy only: usable on simulated and measured data).
+
+Each function takes plain arrays ``(t, x)``, or a simulation result / results
+file and the name of a signal (see :func:`series`).
+"""
 
 from .contact import contact_force_statistics, lowpass
+from .series import cut_window, series, window_bounds
+from .spectra import Peak, Spectrum, amplitude_spectrum, find_spectral_peaks, welch_psd
 
-__all__ = ["contact_force_statistics", "lowpass"]
+__all__ = [
+    "Peak",
+    "Spectrum",
+    "amplitude_spectrum",
+    "contact_force_statistics",
+    "cut_window",
+    "find_spectral_peaks",
+    "lowpass",
+    "series",
+    "welch_psd",
+    "window_bounds",
+]

@@ -12,6 +12,8 @@ from typing import Any
 import numpy as np
 from scipy import signal as _signal
 
+from .series import resolve_series, window_bounds
+
 __all__ = ["contact_force_statistics", "lowpass"]
 
 _LOWPASS_ORDER = 4
@@ -55,7 +57,7 @@ def lowpass(t: Any, f: Any, cutoff_hz: float) -> np.ndarray:
     ``sosfiltfilt`` (forward and backward pass: no phase shift, effective
     order 8, amplitude response squared, so -6 dB at ``cutoff_hz``).
     """
-    t, f = _check_series(t, f)
+    t, f = _check_series(*resolve_series(t, f))
     return _lowpass(t, f, cutoff_hz)
 
 
@@ -99,7 +101,9 @@ def contact_force_statistics(t: Any, f: Any, window: tuple[float, float] | None 
     Parameters
     ----------
     t : sample times in s, strictly increasing; may be non-uniform.
-    f : contact force in N, same length as ``t``.
+    f : contact force in N, same length as ``t``.  Alternatively ``t`` is a
+        simulation result or results file and ``f`` the name of its signal,
+        e.g. ``contact_force_statistics(res, "contact_force")``.
     window : ``(t_start, t_end)`` in s to evaluate, inside the data range;
         ``None`` = all samples.  Samples with ``t_start <= t <= t_end`` count.
     lowpass_hz : if given, ``f`` is first low-pass filtered with a zero-phase
@@ -130,25 +134,12 @@ def contact_force_statistics(t: Any, f: Any, window: tuple[float, float] | None 
     Raises ValueError naming the offending argument for unequal lengths,
     non-finite values, non-increasing time or a window outside the data.
     """
-    t, f = _check_series(t, f)
+    t, f = _check_series(*resolve_series(t, f))
     if isinstance(threshold, bool) or not isinstance(threshold, (int, float, np.number)) \
             or not math.isfinite(threshold):
         raise ValueError(f"threshold: must be a finite number, got {threshold!r}")
 
-    if window is None:
-        t0, t1 = float(t[0]), float(t[-1])
-    else:
-        try:
-            t0, t1 = (float(x) for x in window)
-        except (TypeError, ValueError):
-            raise ValueError(f"window: expected (t_start, t_end), got {window!r}") from None
-        # Tolerate rounding when the window is computed from the data range.
-        tol = 1e-9 * max(1.0, abs(t[0]), abs(t[-1]))
-        if not (math.isfinite(t0) and math.isfinite(t1) and t0 < t1):
-            raise ValueError(f"window: need finite t_start < t_end, got {window!r}")
-        if t0 < t[0] - tol or t1 > t[-1] + tol:
-            raise ValueError(f"window: ({t0:g}, {t1:g}) s is not inside the data "
-                             f"range [{t[0]:g}, {t[-1]:g}] s")
+    t0, t1 = window_bounds(t, window)
 
     if lowpass_hz is not None:
         f = _lowpass(t, f, lowpass_hz)
