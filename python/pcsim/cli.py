@@ -1,4 +1,5 @@
-"""Command-line interface: ``pcsim run CONFIG --out DIR`` and ``pcsim check CONFIG``.
+"""Command-line interface: ``pcsim run CONFIG --out DIR``, ``pcsim check CONFIG``,
+``pcsim modes CONFIG`` and ``pcsim study STUDY --out DIR``.
 
 Exit codes of ``run``: 0 ok, 1 simulation failed (output files are still
 written), 2 invalid configuration or usage (also a configuration whose memory
@@ -22,7 +23,7 @@ from pcsim.errors import config_error_from_core
 from pcsim.metrics import contact_force_statistics
 from pcsim.resources import check_resources, estimate_memory
 
-__all__ = ["ProgressBar", "main"]
+__all__ = ["ProgressBar", "main", "run_to_directory"]
 
 EXIT_OK, EXIT_FAILED, EXIT_USAGE, EXIT_INTERRUPTED = 0, 1, 2, 130
 _EXIT_CODES = {"ok": EXIT_OK, "failed": EXIT_FAILED, "interrupted": EXIT_INTERRUPTED}
@@ -61,7 +62,9 @@ class ProgressBar:
         self._last_len = 0
         self._finished = False
 
-    def update(self, t: float, fraction: float) -> None:
+    def update(self, t: float, fraction: float, text: str | None = None) -> None:
+        """Redraw for simulated time ``t`` at ``fraction`` done; ``text`` replaces the
+        ``t = ... s`` part (e.g. ``"3/8 cases done"``)."""
         if not self.enabled:
             return
         now = self._clock()
@@ -72,8 +75,9 @@ class ProgressBar:
         self._last_draw = now
         elapsed = now - self._start
         filled = int(round(fraction * self.width))
+        what = f"t = {t:.4g} s" if text is None else text
         line = (f"[{'#' * filled}{'-' * (self.width - filled)}] {100 * fraction:5.1f}%"
-                f"  t = {t:.4g} s  {elapsed:.1f} s")
+                f"  {what}  {elapsed:.1f} s")
         if 0.0 < fraction < 1.0:
             line += f", ~{elapsed * (1.0 - fraction) / fraction:.0f} s left"
         # Pad with blanks to wipe the rest of a longer previous line.
@@ -186,18 +190,32 @@ def _cmd_run(args: argparse.Namespace) -> int:
         print(f"pcsim: cannot create output directory {args.out!r}: {exc}", file=sys.stderr)
         return EXIT_USAGE
 
+    bar = ProgressBar(enabled=not args.quiet and (args.progress or sys.stderr.isatty()))
+    return run_to_directory(cfg, args.out, config_path=args.config, overrides=args.set,
+                            bar=bar, quiet=args.quiet)
+
+
+def run_to_directory(cfg: Config, out: str, *, config_path: str,
+                     overrides: Any = (), bar: Any = None, quiet: bool = True) -> int:
+    """Run ``cfg`` and write ``out/results.nc`` and ``out/summary.json`` (the directory
+    must exist); returns the exit code of ``pcsim run``.  ``bar`` is a :class:`ProgressBar`
+    or anything with ``update(t, fraction)`` and ``close()``; ``overrides`` (key, value)
+    pairs are recorded in the summary.  Used by ``pcsim run`` and by each case of
+    ``pcsim study``."""
+    if bar is None:
+        bar = ProgressBar(enabled=False)
     summary: dict[str, Any] = {
         "status": "failed",
         "message": "",
         "pcsim_version": _version(),
-        "config_path": os.path.abspath(args.config),
-        "overrides": dict(args.set),
+        "config_path": os.path.abspath(config_path),
+        "overrides": dict(overrides),
         "wall_time_s": None,
         "results_file": None,
         "contact_force": None,
         "solver_stats": {},
     }
-    summary_path = os.path.join(args.out, SUMMARY_NAME)
+    summary_path = os.path.join(out, SUMMARY_NAME)
 
     try:
         # Lazy: the compiled core is only needed (and only loaded) to run.
@@ -208,7 +226,6 @@ def _cmd_run(args: argparse.Namespace) -> int:
         write_summary(summary_path, summary)
         return EXIT_FAILED
 
-    bar = ProgressBar(enabled=not args.quiet and (args.progress or sys.stderr.isatty()))
     started = time.perf_counter()
     try:
         res = simulate(cfg, progress=bar.update)
@@ -259,7 +276,7 @@ def _cmd_run(args: argparse.Namespace) -> int:
         summary["contact_force_error"] = reason
 
     code = _EXIT_CODES[status]
-    results_path = os.path.join(args.out, RESULTS_NAME)
+    results_path = os.path.join(out, RESULTS_NAME)
     signals, units = dict(res.signals), dict(res.units)
     long_names = dict(getattr(res, "descriptions", None) or {})
     states = getattr(res, "states", None)
@@ -284,10 +301,53 @@ def _cmd_run(args: argparse.Namespace) -> int:
 
     if status != "ok":
         print(f"pcsim: simulation {status}: {message}", file=sys.stderr)
-    elif not args.quiet:
+    elif not quiet:
         print(f"pcsim: ok in {res.wall_time:.1f} s; wrote {results_path} and {summary_path}",
               file=sys.stderr)
     return code
+
+
+def _cmd_study(args: argparse.Namespace) -> int:
+    from pcsim.study import load_study, run_study
+    from pcsim.study.report import format_table
+
+    try:
+        study = load_study(args.config, overrides=dict(args.set))
+    except ConfigError as exc:
+        _report_config_error(exc)
+        return EXIT_USAGE
+    try:
+        study.select(args.speed, args.model, args.seed)
+    except ValueError as exc:
+        print(f"pcsim: {exc.args[0]}: {exc.args[1]}", file=sys.stderr)
+        return EXIT_USAGE
+    if args.workers is not None and args.workers < 1:
+        print(f"pcsim: --workers: must be >= 1, got {args.workers}", file=sys.stderr)
+        return EXIT_USAGE
+    try:
+        os.makedirs(args.out, exist_ok=True)
+    except OSError as exc:
+        print(f"pcsim: cannot create output directory {args.out!r}: {exc}", file=sys.stderr)
+        return EXIT_USAGE
+    bar = ProgressBar(enabled=not args.quiet and (args.progress or sys.stderr.isatty()))
+    try:
+        out = run_study(study, args.out, speeds=args.speed, models=args.model,
+                        seeds=args.seed, workers=args.workers, run=not args.report_only,
+                        progress=lambda frac, text: bar.update(0.0, frac, text))
+    except KeyboardInterrupt:
+        bar.close()
+        print("pcsim: study interrupted", file=sys.stderr)
+        return EXIT_INTERRUPTED
+    bar.close()
+    if not args.quiet:
+        print(format_table(out["summary"]))
+        print(f"\npcsim: {out['n_run']} case(s) run in {out['wall_s']:.1f} s; wrote "
+              f"{os.path.join(args.out, 'summary.csv')} and report.md", file=sys.stderr)
+    if out["failed"]:
+        print(f"pcsim: failed case(s): {', '.join(out['failed'])} (see cases.csv)",
+              file=sys.stderr)
+        return EXIT_FAILED
+    return EXIT_OK
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -320,6 +380,30 @@ def build_parser() -> argparse.ArgumentParser:
         description="Validate CONFIG and print it as TOML with all defaults filled in.")
     add_config_args(check)
     check.set_defaults(func=_cmd_check)
+
+    study = commands.add_parser(
+        "study", help="run a study (speeds x models x seeds) and write tables, plots, report",
+        description="Run the cases of a study file in parallel (each like `pcsim run` into "
+                    "OUT/cases/ID/), then write OUT/summary.csv, OUT/cases.csv, OUT/plots/ "
+                    "and OUT/report.md over every case OUT holds. Exit codes: 0 ok, "
+                    "1 a case failed, 2 bad configuration, 130 interrupted.")
+    add_config_args(study)
+    study.add_argument("--out", "-o", metavar="DIR", required=True, help="output directory")
+    study.add_argument("--speed", type=float, action="append", metavar="KMH",
+                       help="run only this speed (km/h; repeatable)")
+    study.add_argument("--model", action="append", metavar="NAME",
+                       help="run only this model (repeatable)")
+    study.add_argument("--seed", type=int, action="append", metavar="N",
+                       help="run only this seed (repeatable)")
+    study.add_argument("--workers", "-j", type=int, metavar="N",
+                       help="parallel processes (default: study.workers)")
+    study.add_argument("--report-only", action="store_true",
+                       help="run nothing; re-evaluate the cases OUT holds")
+    study.add_argument("--quiet", "-q", action="store_true",
+                       help="no progress bar or table (errors are still shown)")
+    study.add_argument("--progress", action="store_true",
+                       help="show the progress bar even when stderr is not a terminal")
+    study.set_defaults(func=_cmd_study)
 
     modes = commands.add_parser(
         "modes", help="natural frequencies of the configured busbar on its supports",

@@ -14,6 +14,7 @@ import os
 
 from .parameters import SCHEMA
 from .schema import Param, Schema, Section
+from .study import STUDY_SCHEMA
 from .toml_writer import format_toml_value
 
 __all__ = ["config_reference_markdown", "write_config_reference"]
@@ -91,8 +92,20 @@ def _section_markdown(section: Section) -> list[str]:
     return lines
 
 
-def config_reference_markdown(schema: Schema = SCHEMA) -> str:
-    """The complete configuration reference as Markdown text."""
+_STUDY_INTRO = """\
+# Study configuration (`pcsim study`)
+
+A study file holds a `[study]` table (below), one `[study.model.NAME]` table per model
+(dotted-key overrides of the base case config, e.g. `"oscillator.stiffness" = [100.0, 4000.0]`,
+or nested tables such as `[study.model.NAME.oscillator]`; a `note` key is text for the
+report) and the base case config: `study.base` (a case file) and/or case sections inline.
+See `examples/four_speeds.toml`.
+"""
+
+
+def config_reference_markdown(schema: Schema = SCHEMA,
+                              study_schema: Schema | None = STUDY_SCHEMA) -> str:
+    """The complete configuration reference as Markdown text (case and study configs)."""
     lines = [
         "# Configuration reference",
         "",
@@ -104,6 +117,10 @@ def config_reference_markdown(schema: Schema = SCHEMA) -> str:
     ]
     for section in schema.sections:
         lines += _section_markdown(section)
+    if study_schema is not None:
+        lines += [_STUDY_INTRO]
+        for section in study_schema.sections:
+            lines += _section_markdown(section)
     return "\n".join(lines).rstrip("\n") + "\n"
 
 

@@ -1,0 +1,222 @@
+"""Reading a study configuration and expanding it into cases."""
+
+from __future__ import annotations
+
+import copy
+import os
+import tomllib
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from typing import Any
+
+from pcsim.config import Config, ConfigError, load_config_dict
+from pcsim.config.core import _apply_overrides
+from pcsim.config.study import STUDY_SCHEMA
+
+__all__ = ["Case", "Study", "load_study", "case_id"]
+
+
+def case_id(speed_kmh: float, model: str, seed: int) -> str:
+    """Directory name of a case, e.g. ``v40_rigid_s1``."""
+    return f"v{speed_kmh:g}_{model}_s{seed}"
+
+
+@dataclass(frozen=True)
+class Case:
+    id: str
+    speed_kmh: float
+    model: str
+    seed: int
+    config: Config
+    overrides: dict[str, Any]  # what was applied to the base config, in order
+
+
+@dataclass
+class Study:
+    params: dict[str, Any]            # the validated [study] keys
+    models: dict[str, dict[str, Any]]  # name -> {"overrides": {...}, "note": str}
+    base: dict[str, Any]              # raw base case config (file + inline)
+    cases: list[Case]
+    source: str
+    text: str                         # the study file as written
+    base_text: str = ""               # the base case file as written ("" if inline only)
+    model_configs: dict[str, Config] = field(default_factory=dict)
+
+    def select(self, speeds=None, models=None, seeds=None) -> list[Case]:
+        """Cases whose speed / model / seed are in the given lists (None = all).
+
+        Raises ValueError naming a value the study does not have."""
+        for what, given, have in (("speed", speeds, self.params["speeds_kmh"]),
+                                  ("model", models, self.params["models"]),
+                                  ("seed", seeds, self.params["seeds"])):
+            for g in given or ():
+                if g not in have:
+                    raise ValueError(f"--{what} {g:g}" if isinstance(g, float) else
+                                     f"--{what} {g}", f"not in study.{_plural(what)} "
+                                     f"({', '.join(format(h, 'g') if isinstance(h, float) else str(h) for h in have)})")
+        return [c for c in self.cases
+                if (not speeds or c.speed_kmh in speeds) and (not models or c.model in models)
+                and (not seeds or c.seed in seeds)]
+
+
+def _plural(what: str) -> str:
+    return {"speed": "speeds_kmh", "model": "models", "seed": "seeds"}[what]
+
+
+def _flatten(table: Mapping[str, Any], prefix: str = "") -> dict[str, Any]:
+    """Nested tables -> dotted keys: {"oscillator": {"masses": [..]}} -> {"oscillator.masses": ..}."""
+    out: dict[str, Any] = {}
+    for key, value in table.items():
+        dotted = f"{prefix}{key}"
+        if isinstance(value, Mapping):
+            out.update(_flatten(value, dotted + "."))
+        else:
+            out[dotted] = value
+    return out
+
+
+def _merge(base: dict, extra: Mapping) -> dict:
+    out = copy.deepcopy(base)
+    for section, entries in extra.items():
+        if isinstance(entries, Mapping) and isinstance(out.get(section), Mapping):
+            out[section] = {**out[section], **entries}
+        else:
+            out[section] = copy.deepcopy(entries)
+    return out
+
+
+def load_study(path: str | os.PathLike, overrides: Mapping[str, Any] | None = None) -> Study:
+    """Read, validate and expand a study file into its cases.
+
+    ``overrides``: dotted ``study.*`` keys (e.g. from ``--set study.workers=1``) or
+    case-config keys (applied to the base config of every case).  Every case config is
+    validated here, before anything runs; all problems are raised together as one
+    :class:`ConfigError` whose keys say where (``study.models.rigid: oscillator.masses: ...``).
+    """
+    source = os.fspath(path)
+    try:
+        with open(source, "rb") as fh:
+            raw_bytes = fh.read()
+        data = tomllib.loads(raw_bytes.decode("utf-8"))
+    except OSError as exc:
+        raise ConfigError([(source, f"cannot read file: {exc.strerror or exc}")], source) from None
+    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
+        raise ConfigError([(source, f"invalid TOML: {exc}")], source) from None
+    text = raw_bytes.decode("utf-8")
+
+    errors: list[tuple[str, str]] = []
+    study_raw = data.pop("study", None)
+    if not isinstance(study_raw, Mapping):
+        raise ConfigError([("study", "required: a [study] table (see docs/config.md, "
+                                     "'Study configuration')")], source)
+    study_raw = dict(study_raw)
+    # TOML cannot hold both a list `study.models` and tables [study.models.NAME], so the
+    # list of names is `study.models` and each model's overrides are [study.model.NAME].
+    tables = study_raw.pop("model", {})
+    if isinstance(study_raw.get("models"), Mapping):
+        errors.append(("study.models", "expected the list of model names; the overrides "
+                                       "go in [study.model.NAME] tables"))
+        study_raw.pop("models")
+    overrides = dict(overrides or {})
+    study_over = {k: v for k, v in overrides.items() if k.startswith("study.")}
+    case_over = {k: v for k, v in overrides.items() if not k.startswith("study.")}
+    for key, value in study_over.items():
+        study_raw[key.partition(".")[2]] = value
+    if study_over or case_over:
+        source += " with overrides"
+    try:
+        params = STUDY_SCHEMA.validate({"study": study_raw}, source)["study"]
+    except ConfigError as exc:
+        errors.extend(exc.errors)
+        raise ConfigError(errors, source) from None
+    params = {k: list(v) if isinstance(v, tuple) else v for k, v in params.items()}
+
+    # Models: one [study.model.NAME] table each.
+    if not isinstance(tables, Mapping):
+        errors.append(("study.model", "expected tables [study.model.NAME]"))
+        tables = {}
+    models: dict[str, dict[str, Any]] = {}
+    for name in tables:
+        if name not in params["models"]:
+            errors.append((f"study.model.{name}", "not listed in study.models "
+                                                  f"({', '.join(params['models'])})"))
+    for name in params["models"]:
+        table = tables.get(name)
+        if table is None:
+            errors.append((f"study.model.{name}", f"missing: each of study.models needs a "
+                                                  f"[study.model.{name}] table (may be empty)"))
+            continue
+        if not isinstance(table, Mapping):
+            errors.append((f"study.model.{name}", "expected a table of overrides"))
+            continue
+        table = dict(table)
+        note = table.pop("note", "")
+        if not isinstance(note, str):
+            errors.append((f"study.model.{name}.note", "expected text"))
+            note = ""
+        flat = _flatten(table)
+        for key in flat:
+            if "." not in key:
+                errors.append((f"study.model.{name}.{key}", "override keys look like "
+                                                            "section.key (or use a nested table)"))
+        models[name] = {"overrides": flat, "note": note}
+
+    # Base case config: the file named by study.base, then the inline sections.
+    base: dict[str, Any] = {}
+    base_text = ""
+    if params["base"]:
+        base_path = os.path.join(os.path.dirname(os.path.abspath(source)), params["base"])
+        try:
+            with open(base_path, "rb") as fh:
+                base_bytes = fh.read()
+            base = tomllib.loads(base_bytes.decode("utf-8"))
+            base_text = base_bytes.decode("utf-8")
+        except OSError as exc:
+            errors.append(("study.base", f"cannot read {base_path}: {exc.strerror or exc}"))
+        except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
+            errors.append(("study.base", f"invalid TOML in {base_path}: {exc}"))
+    base = _merge(base, data)
+    if case_over:
+        errors.extend(_apply_overrides(base, case_over))
+    if errors:
+        raise ConfigError(errors, source)
+
+    cases: list[Case] = []
+    model_configs: dict[str, Config] = {}
+    for model in params["models"]:
+        spec = models[model]
+        model_over = dict(spec["overrides"])
+        speed0 = params["speeds_kmh"][0]
+        try:
+            model_configs[model] = _case_config(base, model_over, params, speed0, None,
+                                                f"{source} [model {model}]")
+        except ConfigError as exc:
+            errors.extend((f"study.model.{model}: {k}", r) for k, r in exc.errors)
+            continue
+        for speed in params["speeds_kmh"]:
+            for seed in params["seeds"]:
+                cid = case_id(speed, model, seed)
+                over = {**model_over, params["speed_key"]: speed}
+                if params["seed_key"]:
+                    over[params["seed_key"]] = seed
+                try:
+                    cfg = _case_config(base, over, params, speed, seed, f"{source} [{cid}]")
+                except ConfigError as exc:
+                    errors.extend((f"{cid}: {k}", r) for k, r in exc.errors)
+                    continue
+                cases.append(Case(cid, float(speed), model, int(seed), cfg, over))
+    if errors:
+        raise ConfigError(errors, source)
+    return Study(params=params, models=models, base=base, cases=cases, source=source,
+                 text=text, base_text=base_text, model_configs=model_configs)
+
+
+def _case_config(base: dict, over: Mapping[str, Any], params: Mapping[str, Any],
+                 speed: float, seed: int | None, source: str) -> Config:
+    data = copy.deepcopy(base)
+    over = dict(over)
+    over.setdefault(params["speed_key"], speed)
+    errors = _apply_overrides(data, over)
+    if errors:
+        raise ConfigError(errors, source)
+    return load_config_dict(data, source=source)
