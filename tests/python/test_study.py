@@ -1,0 +1,198 @@
+"""`pcsim study`: config expansion and errors, aggregation, and a shortened study end to end."""
+
+import csv
+import json
+import math
+import os
+import subprocess
+import sys
+
+import pytest
+
+from pcsim.config import ConfigError
+from pcsim.study import load_study
+from pcsim.study.evaluate import aggregate
+from pcsim.study.report import CASE_COLUMNS, SUMMARY_COLUMNS
+
+ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+BASE = os.path.join(ROOT, "examples", "oscillator_multispan.toml")
+EXAMPLE = os.path.join(ROOT, "examples", "four_speeds.toml")
+
+SHORT = f"""
+[study]
+base = {json.dumps(BASE)}
+speeds_kmh = [80.0]
+models = ["rigid", "rigid-flexible"]
+seeds = [1, 2]
+window_start_s = 0.2
+workers = 2
+
+[study.model.rigid]
+note = "test model"
+
+[study.model.rigid-flexible.oscillator]
+stiffness = [100.0, 4000.0]
+
+[busbar]
+n_spans = 3
+probes = [15.0]
+"""
+
+
+def write(tmp_path, text, name="study.toml"):
+    path = tmp_path / name
+    path.write_text(text)
+    return path
+
+
+def pcsim(*args):
+    return subprocess.run([sys.executable, "-m", "pcsim", *args], capture_output=True,
+                          text=True, timeout=300)
+
+
+def test_cases_are_the_product_with_overrides(tmp_path):
+    s = load_study(write(tmp_path, SHORT))
+    assert [c.id for c in s.cases] == ["v80_rigid_s1", "v80_rigid_s2",
+                                       "v80_rigid-flexible_s1", "v80_rigid-flexible_s2"]
+    rf = s.cases[2].config
+    assert rf["oscillator.stiffness"] == [100.0, 4000.0]      # nested table flattened
+    assert s.cases[0].config["oscillator.stiffness"] == [100.0, 5000.0]  # from the base file
+    assert rf["busbar.n_spans"] == 3                          # inline section wins
+    assert rf["load.speed"] == pytest.approx(80 / 3.6)
+    assert s.models["rigid"]["note"] == "test model"
+    assert [c.id for c in s.select(models=["rigid"], seeds=[2])] == ["v80_rigid_s2"]
+    with pytest.raises(ValueError, match="not in study.speeds_kmh"):
+        s.select(speeds=[40.0])
+
+
+def test_seed_key_goes_into_the_case_config(tmp_path):
+    text = SHORT.replace("workers = 2", 'workers = 2\nseed_key = "busbar.window_lag_spans"')
+    s = load_study(write(tmp_path, text))
+    assert [c.config["busbar.window_lag_spans"] for c in s.cases[:2]] == [1, 2]
+
+
+@pytest.mark.parametrize("edit, key, reason", [
+    (("workers = 2", "workers = 2\nworkerz = 3"), "study.workerz", "unknown key"),
+    (("seeds = [1, 2]", "seeds = [1, 1]"), "study.seeds", "repeated: 1"),
+    (("seeds = [1, 2]", "seeds = [1.5]"), "study.seeds[0]", "expected an integer"),
+    (("seeds = [1, 2]", "seeds = []"), "study.seeds", "at least 1"),
+    (('[study.model.rigid]\nnote = "test model"', ""), "study.model.rigid", "missing"),
+    (("stiffness = [100.0, 4000.0]", "stiffnes = [100.0, 4000.0]"),
+     "study.model.rigid-flexible: oscillator.stiffnes", "unknown key"),
+    (("n_spans = 3", "n_spans = 0"), "study.model.rigid: busbar.n_spans", "must be >= 1"),
+    (('models = ["rigid", "rigid-flexible"]', 'models = ["rigid", "bad name"]'),
+     "study.models[1]", "must be a name"),
+    (("window_start_s = 0.2", "window_start_s = 0.2\nwindow_end_s = 0.1"),
+     "study.window_end_s", "must be 0"),
+])
+def test_bad_study_configs_name_the_key(tmp_path, edit, key, reason):
+    old, new = edit
+    assert old in SHORT
+    with pytest.raises(ConfigError) as info:
+        load_study(write(tmp_path, SHORT.replace(old, new)))
+    assert any(k == key and reason in r for k, r in info.value.errors), info.value.errors
+
+
+def test_aggregate_mean_and_spread_by_hand(tmp_path):
+    s = load_study(write(tmp_path, SHORT))
+    rows = [{"id": c.id, "speed_kmh": c.speed_kmh, "model": c.model, "seed": c.seed,
+             "status": "ok", "mean": 50.0 + c.seed, "std": 1.0} for c in s.cases]
+    rows[3]["status"] = "failed"
+    agg = aggregate(s, rows)
+    assert [(a["model"], a["status"], a["n_ok"]) for a in agg] == [
+        ("rigid", "ok", 2), ("rigid-flexible", "partial", 1)]
+    assert agg[0]["mean"] == 51.5
+    assert agg[0]["mean_spread"] == pytest.approx(math.sqrt(0.5))  # SD of 51, 52, ddof = 1
+    assert agg[0]["std_spread"] == 0.0
+    assert agg[1]["mean"] == 51.0 and math.isnan(agg[1]["mean_spread"])  # one seed
+    assert agg[1]["not_ok"] == "s2:failed"
+
+
+def read_csv(path):
+    with open(path, newline="") as fh:
+        return list(csv.DictReader(fh))
+
+
+def test_short_study_end_to_end_through_the_cli(tmp_path):
+    study = write(tmp_path, SHORT)
+    out = tmp_path / "out"
+    p = pcsim("study", str(study), "--out", str(out))
+    assert p.returncode == 0, p.stderr
+    assert "Mean N" in p.stdout and "rigid-flexible" in p.stdout
+
+    rows = read_csv(out / "summary.csv")
+    assert list(rows[0]) == SUMMARY_COLUMNS
+    assert [(r["speed_kmh"], r["model"], r["status"], r["n_ok"]) for r in rows] == [
+        ("80.0", "rigid", "ok", "2"), ("80.0", "rigid-flexible", "ok", "2")]
+    for r in rows:
+        assert 40.0 < float(r["mean"]) < 80.0 and float(r["std"]) > 0
+        assert float(r["stat_max"]) == pytest.approx(float(r["mean"]) + 3 * float(r["std"]))
+        assert float(r["std_spread"]) == 0.0  # no seed key: the seeds are the same run
+        assert float(r["loss_percent"]) >= 0.0
+    cases = read_csv(out / "cases.csv")
+    assert list(cases[0]) == CASE_COLUMNS and len(cases) == 4
+    for c in cases:
+        assert (out / c["results_file"]).exists()
+        assert json.loads((out / "cases" / c["id"] / "summary.json").read_text())["status"] == "ok"
+    for stem in ("contact_force_v80", "spectrum_v80", "mean_sd_vs_speed"):
+        for ext in ("png", "svg"):
+            assert (out / "plots" / f"{stem}.{ext}").stat().st_size > 1000
+    report = (out / "report.md").read_text()
+    for heading in ("## Contact force", "## Rigid-flexible against rigid",
+                    "## Comparison with the paper", "### Reason for the differences",
+                    "## Solver statistics and wall times", "## Configuration",
+                    "plots/spectrum_v80.png"):
+        assert heading in report, heading
+    assert "No reason recorded yet" in report  # no discrepancy_note in this study file
+    assert "58.69" in report  # the paper's 80 km/h rigid-flexible mean
+
+    # Re-run one model only: two cases run, the tables still cover all four.
+    before = (out / "cases" / "v80_rigid-flexible_s1" / "results.nc").stat().st_mtime_ns
+    p = pcsim("study", str(study), "--out", str(out), "--model", "rigid", "--quiet")
+    assert p.returncode == 0, p.stderr
+    info = json.loads((out / "study.json").read_text())
+    assert info["n_run"] == 2 and sorted(info["selected"]) == ["v80_rigid_s1", "v80_rigid_s2"]
+    assert (out / "cases" / "v80_rigid-flexible_s1" / "results.nc").stat().st_mtime_ns == before
+    assert len(read_csv(out / "cases.csv")) == 4
+
+    # A changed configuration makes the old cases stale, not silently reused.
+    write(tmp_path, SHORT.replace("n_spans = 3", "n_spans = 4"))
+    p = pcsim("study", str(study), "--out", str(out), "--report-only", "--quiet")
+    assert {c["status"] for c in read_csv(out / "cases.csv")} == {"stale"}
+
+
+def test_failed_case_is_recorded_and_the_others_go_on(tmp_path):
+    text = SHORT.replace("[study.model.rigid]\n", "[study.model.rigid]\n\"solver.max_steps\" = 5\n")
+    out = tmp_path / "out"
+    p = pcsim("study", str(write(tmp_path, text)), "--out", str(out), "--quiet", "--seed", "1")
+    assert p.returncode == 1 and "v80_rigid_s1" in p.stderr
+    cases = {c["id"]: c for c in read_csv(out / "cases.csv")}
+    assert cases["v80_rigid_s1"]["status"] == "failed"
+    assert "max_steps" in cases["v80_rigid_s1"]["message"]
+    assert cases["v80_rigid-flexible_s1"]["status"] == "ok"
+    assert cases["v80_rigid_s2"]["status"] == "missing"
+    rows = {r["model"]: r for r in read_csv(out / "summary.csv")}
+    assert rows["rigid"]["status"] == "failed" and rows["rigid"]["mean"] == ""
+    assert rows["rigid-flexible"]["status"] == "partial"
+
+
+def test_cli_usage_errors(tmp_path):
+    study = write(tmp_path, SHORT)
+    p = pcsim("study", str(study), "--out", str(tmp_path / "o"), "--speed", "40")
+    assert p.returncode == 2 and "--speed 40" in p.stderr and "speeds_kmh" in p.stderr
+    p = pcsim("study", str(study), "--out", str(tmp_path / "o"), "--set", "study.workers=0")
+    assert p.returncode == 2 and "study.workers" in p.stderr
+
+
+@pytest.mark.slow
+def test_full_four_speed_study(tmp_path):
+    out = tmp_path / "four_speeds"
+    p = pcsim("study", EXAMPLE, "--out", str(out), "--quiet")
+    assert p.returncode == 0, p.stderr
+    rows = read_csv(out / "summary.csv")
+    assert len(rows) == 8 and all(r["status"] == "ok" and r["n_ok"] == "5" for r in rows)
+    report = (out / "report.md").read_text()
+    assert report.count("the rigid-flexible SD is") == 4
+    assert "Expected: the stand-in model" in report  # discrepancy_note from the config
+    for v in (20, 40, 60, 80):
+        assert (out / "plots" / f"spectrum_v{v}.svg").exists()
