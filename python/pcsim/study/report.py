@@ -222,7 +222,7 @@ def write_report(path: str, study: Study, summary: list[dict[str, Any]],
     L += ["## Spectral peaks per case", "",
           f"Main peaks (up to {p['n_peaks']}, prominence >= {p['peak_prominence']:g} of the "
           f"band maximum) in 0-{p['spectrum_fmax_hz']:g} Hz of `{p['spectrum_signal']}`. "
-          + (rows[0].get("spectrum", "") + "." if rows and rows[0].get("spectrum") else ""), "",
+          + next((r["spectrum"] + "." for r in rows if r.get("spectrum")), ""), "",
           _table(["Case", "Status", "Peaks (Hz: amplitude)"],
                  [[r["id"], r["status"], _cell(r.get("peaks")) or "-"] for r in rows]), ""]
 
