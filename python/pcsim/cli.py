@@ -319,7 +319,7 @@ def _cmd_study(args: argparse.Namespace) -> int:
     try:
         study.select(args.speed, args.model, args.seed)
     except ValueError as exc:
-        print(f"pcsim: {exc.args[0]}: {exc.args[1]}", file=sys.stderr)
+        print(f"pcsim: {exc}", file=sys.stderr)
         return EXIT_USAGE
     if args.workers is not None and args.workers < 1:
         print(f"pcsim: --workers: must be >= 1, got {args.workers}", file=sys.stderr)

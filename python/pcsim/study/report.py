@@ -175,7 +175,7 @@ def write_report(path: str, study: Study, summary: list[dict[str, Any]],
                  run_info: dict[str, Any]) -> None:
     """report.md: tables, figures, paper comparison, solver statistics, the full config."""
     p = study.params
-    L: list[str] = [f"# pcsim study report", ""]
+    L: list[str] = ["# pcsim study report", ""]
     if p["description"]:
         L += [p["description"], ""]
     L += [f"- pcsim version: {run_info.get('pcsim_version', 'unknown')}",

@@ -51,9 +51,10 @@ class Study:
                                   ("seed", seeds, self.params["seeds"])):
             for g in given or ():
                 if g not in have:
-                    raise ValueError(f"--{what} {g:g}" if isinstance(g, float) else
-                                     f"--{what} {g}", f"not in study.{_plural(what)} "
-                                     f"({', '.join(format(h, 'g') if isinstance(h, float) else str(h) for h in have)})")
+                    shown = ", ".join(format(h, "g") if isinstance(h, float) else str(h)
+                                      for h in have)
+                    raise ValueError(f"--{what} {format(g, 'g') if isinstance(g, float) else g}: "
+                                     f"not in study.{_plural(what)} ({shown})")
         return [c for c in self.cases
                 if (not speeds or c.speed_kmh in speeds) and (not models or c.model in models)
                 and (not seeds or c.seed in seeds)]
