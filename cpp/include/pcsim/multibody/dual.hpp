@@ -77,6 +77,36 @@ struct Dual {
     for (int k = 0; k < N; ++k) r.d[k] = a.d[k] * s;
     return r;
   }
+  friend Dual tan(const Dual& a) {
+    using std::tan;
+    const S t = tan(a.v);
+    Dual r(t);
+    const S h = S(1.0) + t * t;
+    for (int k = 0; k < N; ++k) r.d[k] = a.d[k] * h;
+    return r;
+  }
+  friend Dual atan(const Dual& a) {
+    using std::atan;
+    Dual r(atan(a.v));
+    const S h = S(1.0) / (S(1.0) + a.v * a.v);
+    for (int k = 0; k < N; ++k) r.d[k] = a.d[k] * h;
+    return r;
+  }
+  friend Dual exp(const Dual& a) {
+    using std::exp;
+    const S e = exp(a.v);
+    Dual r(e);
+    for (int k = 0; k < N; ++k) r.d[k] = a.d[k] * e;
+    return r;
+  }
+  friend Dual tanh(const Dual& a) {
+    using std::tanh;
+    const S t = tanh(a.v);
+    Dual r(t);
+    const S h = S(1.0) - t * t;
+    for (int k = 0; k < N; ++k) r.d[k] = a.d[k] * h;
+    return r;
+  }
 };
 
 inline double value(double x) { return x; }
