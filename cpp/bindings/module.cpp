@@ -1,5 +1,7 @@
 // The one pybind11 translation unit of pcsim: thin wrappers over the C++ core.
 // The solve runs with the GIL released; Python is only called back at output times.
+#include <algorithm>
+
 #include <pybind11/functional.h>
 #include <pybind11/numpy.h>
 #include <pybind11/pybind11.h>
@@ -9,6 +11,7 @@
 #include "pcsim/loads/moving_loads.hpp"
 #include "pcsim/multibody/system.hpp"
 #include "pcsim/solver/integrator.hpp"
+#include "pcsim/tire/ua_tire.hpp"
 
 namespace py = pybind11;
 using namespace pcsim;
@@ -356,4 +359,134 @@ PYBIND11_MODULE(_core, m) {
       }, py::arg("progress") = py::none());
 
   m.def("ida_flag_message", &ida_flag_message);
+
+  // ==== UA tire (pcsim/tire/ua_tire.hpp) ========================================================
+  // The pure force law for the Python tire rig (pcsim.tire): parameters as a struct or a dict
+  // (unknown keys and invalid values raise ValueError naming the field), inputs broadcast like
+  // numpy, outputs a dict of arrays. A plain loop: no GIL release needed.
+  {
+    using tire::UaTireParams;
+    using namespace py::literals;
+    static const std::vector<std::pair<const char*, double UaTireParams::*>> kFields = {
+        {"radius", &UaTireParams::radius}, {"K_z", &UaTireParams::K_z},
+        {"C_z", &UaTireParams::C_z}, {"K_s", &UaTireParams::K_s},
+        {"K_alpha", &UaTireParams::K_alpha}, {"K_gamma", &UaTireParams::K_gamma},
+        {"width", &UaTireParams::width}, {"mu_s", &UaTireParams::mu_s},
+        {"mu_d", &UaTireParams::mu_d}, {"slip_mu", &UaTireParams::slip_mu},
+        {"rolling_resistance", &UaTireParams::rolling_resistance},
+        {"delta_eps", &UaTireParams::delta_eps}, {"force_eps", &UaTireParams::force_eps},
+        {"slip_eps", &UaTireParams::slip_eps}, {"ln_eps", &UaTireParams::ln_eps},
+        {"mu_eps", &UaTireParams::mu_eps}, {"speed_eps", &UaTireParams::speed_eps},
+        {"max_rel_eps", &UaTireParams::max_rel_eps}};
+    auto cls = py::class_<UaTireParams>(m, "UaTireParams").def(py::init<>());
+    for (const auto& f : kFields) cls.def_readwrite(f.first, f.second);
+    cls.def_readwrite("camber", &UaTireParams::camber);
+    cls.def("validate", [](const UaTireParams& p) { tire::validate(p); });
+    cls.def("to_dict", [](const UaTireParams& p) {
+      py::dict d;
+      for (const auto& f : kFields) d[f.first] = p.*(f.second);
+      d["camber"] = p.camber;
+      return d;
+    });
+
+    auto params_from = [](py::handle h) {
+      if (py::isinstance<UaTireParams>(h)) return h.cast<UaTireParams>();
+      if (!py::isinstance<py::dict>(h))
+        throw std::invalid_argument("UA tire params must be a UaTireParams or a dict");
+      UaTireParams p;
+      for (auto item : h.cast<py::dict>()) {
+        const std::string key = py::str(item.first);
+        if (key == "camber") {
+          p.camber = item.second.cast<bool>();
+          continue;
+        }
+        auto it = std::find_if(kFields.begin(), kFields.end(),
+                               [&](const auto& f) { return key == f.first; });
+        if (it == kFields.end())
+          throw std::invalid_argument("UaTireParams has no field '" + key + "'");
+        try {
+          p.*(it->second) = item.second.cast<double>();
+        } catch (const py::cast_error&) {
+          throw std::invalid_argument("UaTireParams." + key + " must be a number");
+        }
+      }
+      return p;
+    };
+    m.def("ua_tire_params", [params_from](py::object params) {
+      UaTireParams p = params_from(params);
+      tire::validate(p);
+      return p;
+    }, py::arg("params") = py::dict(), "Validated UaTireParams from a dict (defaults for missing keys).");
+
+    using Arr = py::array_t<double, py::array::c_style | py::array::forcecast>;
+    m.def("ua_tire",
+          [params_from](py::object params, py::object delta, py::object delta_dot,
+                        py::object slip_ratio, py::object slip_angle, py::object camber,
+                        py::object rolling_speed) {
+            const UaTireParams p = params_from(params);
+            tire::validate(p);
+            py::module_ np = py::module_::import("numpy");
+            auto as_f = [&](py::object o) { return np.attr("asarray")(o, "dtype"_a = "float64"); };
+            py::tuple b = np.attr("broadcast_arrays")(as_f(delta), as_f(delta_dot), as_f(slip_ratio),
+                                                      as_f(slip_angle), as_f(camber),
+                                                      as_f(rolling_speed));
+            std::vector<Arr> in;
+            for (auto a : b) in.push_back(Arr::ensure(np.attr("ascontiguousarray")(a)));
+            const std::vector<py::ssize_t> shape(in[0].shape(), in[0].shape() + in[0].ndim());
+            static const char* names[] = {"Fz", "Fx", "Fy", "Mz", "My", "Frr", "l",
+                                          "ln", "mu", "mu_x", "mu_y", "S_alpha", "slip", "area"};
+            constexpr int K = 14;
+            std::vector<Arr> out;
+            for (int k = 0; k < K; ++k) out.emplace_back(shape);
+            std::vector<const double*> pin;
+            for (auto& a : in) pin.push_back(a.data());
+            std::vector<double*> pout;
+            for (auto& a : out) pout.push_back(a.mutable_data());
+            const py::ssize_t n = in[0].size();
+            for (py::ssize_t i = 0; i < n; ++i) {
+              tire::UaTireInput<double> x;
+              x.delta = pin[0][i], x.delta_dot = pin[1][i], x.slip_ratio = pin[2][i];
+              x.slip_angle = pin[3][i], x.camber = pin[4][i], x.rolling_speed = pin[5][i];
+              const auto o = tire::ua_tire(p, x);
+              const double v[K] = {o.Fz, o.Fx, o.Fy, o.Mz, o.My, o.Frr, o.l,
+                                   o.ln, o.mu, o.mu_x, o.mu_y, o.S_alpha, o.slip, o.area};
+              for (int k = 0; k < K; ++k) pout[k][i] = v[k];
+            }
+            py::dict d;
+            for (int k = 0; k < K; ++k) d[names[k]] = out[k];
+            return d;
+          },
+          py::arg("params"), py::arg("delta"), py::arg("delta_dot") = 0.0,
+          py::arg("slip_ratio") = 0.0, py::arg("slip_angle") = 0.0, py::arg("camber") = 0.0,
+          py::arg("rolling_speed") = 1.0,
+          "UA tire law, element-wise over broadcast arrays; returns a dict of arrays.");
+
+    m.def("ua_tire_kinematics",
+          [params_from](py::object params, std::array<double, 3> centre,
+                        std::array<double, 3> velocity, std::array<double, 3> axis, double spin,
+                        std::array<double, 3> carrier_omega, std::array<double, 3> normal,
+                        std::array<double, 3> track, double height, double slope,
+                        double height_rate) {
+            const UaTireParams p = params_from(params);
+            tire::validate(p);
+            tire::UaContactInput<double> c;
+            c.centre = centre, c.velocity = velocity, c.axis = axis, c.spin = spin;
+            c.carrier_omega = carrier_omega, c.normal = normal, c.track = track;
+            c.height = height, c.slope = slope, c.height_rate = height_rate;
+            const auto k = tire::ua_contact_kinematics(p, c);
+            py::dict d;
+            d["delta"] = k.input.delta, d["delta_dot"] = k.input.delta_dot;
+            d["slip_ratio"] = k.input.slip_ratio, d["slip_angle"] = k.input.slip_angle;
+            d["camber"] = k.input.camber, d["rolling_speed"] = k.input.rolling_speed;
+            d["V_x"] = k.V_x, d["V_y"] = k.V_y, d["R_e"] = k.R_e;
+            d["x"] = k.x, d["y"] = k.y, d["n"] = k.n, d["point"] = k.point;
+            return d;
+          },
+          py::arg("params"), py::arg("centre"), py::arg("velocity"), py::arg("axis"),
+          py::arg("spin"), py::arg("carrier_omega") = std::array<double, 3>{0, 0, 0},
+          py::arg("normal") = std::array<double, 3>{0, 0, 1},
+          py::arg("track") = std::array<double, 3>{1, 0, 0}, py::arg("height") = 0.0,
+          py::arg("slope") = 0.0, py::arg("height_rate") = 0.0,
+          "Contact frame, penetration and Gim slips of one wheel (see ua_tire.hpp).");
+  }
 }

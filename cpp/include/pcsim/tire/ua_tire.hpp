@@ -59,7 +59,7 @@ struct UaTireParams {
   // (Gim & Nikravesh's linear law): mu = mu_s - (mu_s - mu_d) min(|S| / slip_mu, 1).
   // Gim's value is 1 (static at zero slip, sliding at a locked or spinning wheel).
   double slip_mu = 1.0;
-  double rolling_resistance = 0.015;  // -, F_rr = c_rr F_z, opposing the rolling direction
+  double rolling_resistance = 0.01;  // -, F_rr = c_rr F_z, opposing the rolling direction
 
   // ---- smoothing widths (all > 0). smax(x, e) = (x + sqrt(x^2 + e^2)) / 2 replaces max(x, 0):
   // it exceeds max(x, 0) by at most e/2 (at x = 0) and by e^2 / (4|x|) away from 0.
