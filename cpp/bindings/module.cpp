@@ -431,7 +431,7 @@ PYBIND11_MODULE(_core, m) {
                                                       as_f(slip_angle), as_f(camber),
                                                       as_f(rolling_speed));
             std::vector<Arr> in;
-            for (auto a : b) in.push_back(Arr::ensure(np.attr("ascontiguousarray")(a)));
+            for (auto a : b) in.push_back(Arr::ensure(a));  // copies the strided broadcast views
             const std::vector<py::ssize_t> shape(in[0].shape(), in[0].shape() + in[0].ndim());
             static const char* names[] = {"Fz", "Fx", "Fy", "Mz", "My", "Frr", "l",
                                           "ln", "mu", "mu_x", "mu_y", "S_alpha", "slip", "area"};

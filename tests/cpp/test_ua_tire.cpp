@@ -37,7 +37,7 @@ std::array<S, NO> outputs(const UaTireParams& p, const std::array<S, NI>& x) {
 // AD), steps 1e-2 of the smallest local scale of each input, Richardson-extrapolated (h, h/2).
 using LD = long double;
 
-// Local scales: the no-tension switch (force_eps in force), the contact switch (delta_eps),
+// Local scales: the no-tension switch (force_eps H(delta) in force), the contact switch (delta_eps),
 // the adhesion/sliding switch (ln_eps in 1 - lambda), the slip cone (slip_eps), the friction
 // corner (mu_eps at |S| = slip_mu), the rolling-speed sign (speed_eps).
 std::array<double, NI> steps(const UaTireParams& p, const std::array<double, NI>& x) {
@@ -48,14 +48,17 @@ std::array<double, NI> steps(const UaTireParams& p, const std::array<double, NI>
   const double lam =
       std::sqrt(std::pow(p.K_s * Ss, 2) + std::pow(p.K_alpha * Sa, 2) + std::pow(Kb * p.slip_eps, 2)) /
       (3 * mu * Fz);
-  const double Flin = p.K_z * x[0] + p.C_z * x[1];
+  const double H = 0.5 + 0.5 * x[0] / std::hypot(x[0], p.delta_eps);
+  const double dp = 0.5 * (x[0] + std::hypot(x[0], p.delta_eps));
+  const double Flin = p.K_z * dp + p.C_z * H * x[1];
+  const double Fsw = std::max(p.force_eps * H, std::abs(Flin));  // no-tension switch scale
   const double sw_ln = std::max(p.ln_eps, std::abs(1 - lam));  // relative change of lambda
   const double smag = std::hypot(Ss, Sa);
   const double f = 1e-2;
   const double h_delta = f * std::min({std::max(p.delta_eps, std::abs(x[0])),
-                                       std::max(p.force_eps, std::abs(Flin)) / p.K_z,
+                                       Fsw / p.K_z,
                                        sw_ln * Fz / p.K_z});
-  const double h_ddot = f * std::min(std::max(p.force_eps, std::abs(Flin)), sw_ln * Fz) / p.C_z;
+  const double h_ddot = f * std::min(Fsw, sw_ln * Fz) / (p.C_z * H);
   const double h_slip = f * std::min({std::max(p.slip_eps, smag), std::max(p.slip_eps, sw_ln * smag),
                                       std::max(p.mu_eps, std::abs(1 - smag / p.slip_mu)) * p.slip_mu});
   return {h_delta, h_ddot, h_slip, h_slip, 1e-4, f * std::max(p.speed_eps, std::abs(x[5]))};
@@ -138,6 +141,7 @@ void check_law() {
       {{0.0, 0.0, 0.02, 0.01, 0.0, 10.0}, "lift-off delta = 0"},
       {{-5e-5, 0.01, 0.02, 0.01, 0.0, 10.0}, "lift-off -delta_eps/2"},
       {{-3e-4, 0.01, 0.02, 0.01, 0.0, 10.0}, "separated -3 delta_eps"},
+      {{-1e-2, 0.05, 0.02, 0.01, 0.0, 10.0}, "separated -100 delta_eps"},
       {{0.002, -0.002 * 1.2e6 / 3.0e3, 0.01, 0.01, 0.0, 10.0}, "F_lin = 0 (damper pulls)"},
       {{0.002, -0.002 * 1.2e6 / 3.0e3 * 1.005, 0.01, 0.01, 0.0, 10.0}, "F_lin < 0 (no tension)"},
   };

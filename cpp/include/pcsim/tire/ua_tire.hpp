@@ -68,8 +68,10 @@ struct UaTireParams {
   // and below the beam irregularity amplitude, so the switch is sharp on the model's scale;
   // the error of F_z in contact is K_z delta_eps^2 / (4 delta) (< 0.1 N at 45 mm).
   double delta_eps = 1e-4;
-  // N: F_z = smax(K_z delta + C_z delta_dot, force_eps) (no tension). 10 N: 2e-4 of a running
-  // tire's static load (5 N at the switch), error force_eps^2 / (4 F_z) = 5e-4 N at 54 kN.
+  // N: F_z = smax(K_z delta + C_z delta_dot, force_eps H(delta)) (no tension), H the contact
+  // step above. 10 N: 2e-4 of a running tire's static load (5 N at the switch), error
+  // force_eps^2 / (4 F_z) = 5e-4 N at 54 kN. Separated (delta < 0): F_z <= K_z delta_eps^2 /
+  // (4|delta|) + (C_z |delta_dot| + force_eps / 2) delta_eps^2 / (4 delta^2).
   double force_eps = 10.0;
   // -: |S| -> sqrt(S_s^2 + S_a^2 + slip_eps^2) in beta (cos beta = S_s / |S|), in mu and in the
   // adhesion force sqrt((K_s S_s)^2 + (K_a S_a)^2 + (max(K_s, K_a) slip_eps)^2). Removes the
@@ -143,12 +145,13 @@ inline void validate(const UaTireParams& p) {
 }
 
 // ---- smooth replacements (value branches choose between identical forms, for round-off)
-template <class S>
-S smooth_max0(const S& x, double e) {  // ~ max(x, 0)
+template <class S, class E = double>
+S smooth_max0(const S& x, const E& e) {  // ~ max(x, 0); e may itself be a smooth function
   using std::sqrt;
-  const S r = sqrt(x * x + S(e * e));
+  const S e2 = S(e) * S(e);
+  const S r = sqrt(x * x + e2);
   if (ad::value(x) >= 0) return S(0.5) * (x + r);
-  return S(0.5 * e * e) / (r - x);  // = (x + r)/2 without cancellation for x << 0
+  return S(0.5) * e2 / (r - x);  // = (x + r)/2 without cancellation for x << 0
 }
 template <class S>
 S smooth_step(const S& x, double e) {  // d smooth_max0 / dx ~ (x > 0)
@@ -194,8 +197,11 @@ UaTireForces<S> ua_tire(const UaTireParams& p, const UaTireInput<S>& in) {
   // Normal force, Eq. 20 with damping; the damper acts on the smoothed penetration so it
   // switches off together with the spring (no force while approaching the surface).
   const S dp = smooth_max0(in.delta, p.delta_eps);
-  const S F_lin = S(p.K_z) * dp + S(p.C_z) * smooth_step(in.delta, p.delta_eps) * in.delta_dot;
-  o.Fz = smooth_max0(F_lin, p.force_eps);
+  const S H = smooth_step(in.delta, p.delta_eps);
+  const S F_lin = S(p.K_z) * dp + S(p.C_z) * H * in.delta_dot;
+  // The no-tension width shrinks with the contact step: a separated tire carries no
+  // smoothing force (it decays like 1/delta^2 instead of staying at force_eps/2).
+  o.Fz = smooth_max0(F_lin, S(p.force_eps) * H);
   o.l = sqrt(S(8.0 * p.radius) * dp);
   o.area = S(p.width) * o.l;
 
