@@ -46,9 +46,9 @@ _SMOOTHING_BASIS = "smoothing width: see its comment in cpp/include/pcsim/tire/u
 _SMOOTHING = {
     "delta_eps": (1e-4, _SMOOTHING_BASIS),
     "force_eps": (10.0, _SMOOTHING_BASIS),
-    "slip_eps": (1e-6, _SMOOTHING_BASIS),
-    "ln_eps": (1e-3, _SMOOTHING_BASIS),
-    "mu_eps": (1e-2, _SMOOTHING_BASIS),
+    "slip_eps": (1e-8, _SMOOTHING_BASIS),
+    "ln_eps": (1e-4, _SMOOTHING_BASIS),
+    "mu_eps": (1e-3, _SMOOTHING_BASIS),
     "speed_eps": (0.05, _SMOOTHING_BASIS),
     "max_rel_eps": (1e-3, _SMOOTHING_BASIS),
 }

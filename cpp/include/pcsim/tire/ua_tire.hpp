@@ -76,16 +76,20 @@ struct UaTireParams {
   // -: |S| -> sqrt(S_s^2 + S_a^2 + slip_eps^2) in beta (cos beta = S_s / |S|), in mu and in the
   // adhesion force sqrt((K_s S_s)^2 + (K_a S_a)^2 + (max(K_s, K_a) slip_eps)^2). Removes the
   // cone singularity at zero slip; relative error slip_eps^2 / (2 |S|^2) away from it, and
-  // O(max(K) slip_eps / (mu F_z)) on the initial slopes. 1e-6: far below any slip the
-  // vehicle produces (free rolling has |S| ~ 1e-4 and more), with F_x = F_y = 0 exact at 0.
-  double slip_eps = 1e-6;
-  // -: l_n = smax(1 - lambda, ln_eps), the adhesion/sliding switch. The forces are stationary
-  // in l_n at the exact l_n (brush model), so the error is second order: <= ~3 mu F_z
-  // (ln_eps/2)^2 near the boundary and vanishing away from it. 1e-3 gives < 1e-6 mu F_z.
-  double ln_eps = 1e-3;
+  // lambda_0 = max(K) slip_eps / (3 mu F_z) on the initial slopes (dF_x/dS_s at 0 is
+  // K_s (1 - lambda_0) + O(lambda_0^2)). 1e-8: lambda_0 ~ 6e-8 for the presets; F_x = F_y = 0
+  // exact at zero slip. A small width costs nothing: K S |S| is already C1, and beta's
+  // sharp turn is multiplied by the sliding share, which vanishes like |S|^2.
+  double slip_eps = 1e-8;
+  // -: l_n = smax(1 - lambda, ln_eps), the adhesion/sliding switch. l_n is off by at most
+  // ln_eps/2 (at lambda = 1) and ln_eps^2 / (4|1 - lambda|) away; the forces are C1 in slip
+  // at the boundary whatever the width (the brush model is flat in l_n there: at lambda = 1
+  // the pure-slip error is 2 (ln_eps/2)^3 mu F_z), so only AD needs the smoothing and a small
+  // width is harmless for Newton. 1e-4: force error < 1e-6 mu F_z for |1 - lambda| > 0.02.
+  double ln_eps = 1e-4;
   // -: the min(|S| / slip_mu, 1) of the friction interpolation, smoothed as
   // 1 - smax(1 - |S|/slip_mu, mu_eps). Error <= (mu_s - mu_d) mu_eps / 2 at |S| = slip_mu only.
-  double mu_eps = 1e-2;
+  double mu_eps = 1e-3;
   // m/s: |v| -> sqrt(v^2 + speed_eps^2) in the slip denominators (near-zero speed guard: below
   // it the slip ratio becomes a slip velocity / speed_eps, i.e. a stiff damper) and
   // sign(V_r) -> V_r / sqrt(V_r^2 + speed_eps^2) for rolling resistance. 0.05 m/s: the
