@@ -214,6 +214,17 @@ PYBIND11_MODULE(_core, m) {
       .def_readwrite("v0", &mb::BodyParams::v0)
       .def_readwrite("w0", &mb::BodyParams::w0)
       .def_readwrite("flex", &mb::BodyParams::flex);
+  py::class_<mb::TireParams>(m, "TireParams")
+      .def(py::init<>())
+      .def_readwrite("name", &mb::TireParams::name)
+      .def_readwrite("wheel", &mb::TireParams::wheel)
+      .def_readwrite("axis", &mb::TireParams::axis)
+      .def_readwrite("normal", &mb::TireParams::normal)
+      .def_readwrite("track", &mb::TireParams::track)
+      .def_readwrite("surface", &mb::TireParams::surface)
+      .def_readwrite("profile", &mb::TireParams::profile)
+      .def_readwrite("profile_shift", &mb::TireParams::profile_shift)
+      .def_readwrite("law", &mb::TireParams::law);
   py::class_<mb::SensorParams>(m, "SensorParams")
       .def(py::init<>())
       .def(py::init([](std::string name, const mb::Marker& at) { return mb::SensorParams{std::move(name), at}; }),
@@ -252,6 +263,10 @@ PYBIND11_MODULE(_core, m) {
       .def_property_readonly("n_bodies", &mb::MultibodySystem::n_bodies)
       .def_property_readonly("n_constraints", &mb::MultibodySystem::n_constraints)
       .def("add_sensor", &mb::MultibodySystem::add_sensor)
+      .def("add_profile", [](mb::MultibodySystem& s, double x0, double dx, const Vec& v) {
+        return s.add_profile(x0, dx, std::vector<double>(v.data(), v.data() + v.size()));
+      }, py::arg("x0"), py::arg("dx"), py::arg("values"))
+      .def("add_tire", &mb::MultibodySystem::add_tire)
       .def("q_index", &mb::MultibodySystem::q_index)
       .def("u_index", &mb::MultibodySystem::u_index)
       .def("n_modes", &mb::MultibodySystem::n_modes)

@@ -1,5 +1,6 @@
 // Floating-frame flexible bodies: element Jacobians (automatic differentiation) against central
-// finite differences for every joint type and the spring-damper with markers on FE nodes of
+// finite differences for every joint type, the spring-damper with markers on FE nodes of
+// flexible bodies and UA tires on a rough surface
 // flexible bodies (synthetic modal data: random mass points and mode shapes, so that every
 // inertia shape integral is nonzero), and the generalized mass matrix against the one
 // obtained independently by summing point masses (kinetic energy 1/2 sum m |r_k'|^2).
@@ -73,6 +74,20 @@ int main() {
   ForceParams pf;
   pf.name = "push", pf.point_force = true, pf.i = {ib, {0, 0, 0}, 0}, pf.force = {1, 2, 3};
   mbs.add_force(pf);
+  // UA tires on the rigid body: a running tire on a rough floor and a guide tire on a wall
+  std::vector<double> rough;
+  for (int q = 0; q < 40; ++q) rough.push_back(0.003 * U(rng));
+  const int prof = mbs.add_profile(-1.0, 0.1, rough);
+  TireParams run;
+  run.name = "running", run.wheel = {ic, {0.1, 0.0, -0.3}}, run.axis = {0, 1, 0};
+  run.surface = 1.0 - 0.3 - 0.503 + 0.01 - 1.0, run.profile = prof, run.profile_shift = 0.2;
+  run.law.mu_s = 0.8, run.law.mu_d = 0.7;
+  mbs.add_tire(run);
+  TireParams guide;
+  guide.name = "guide", guide.wheel = {ic, {0.0, 0.2, 0.0}}, guide.axis = {0, 0, 1};
+  guide.normal = {0, -1, 0}, guide.law.radius = 0.365;
+  guide.surface = -(1.0 + 0.2 + 0.365 - 0.005), guide.profile = prof;
+  mbs.add_tire(guide);
   SensorParams sn;
   sn.name = "tip", sn.at = {ia, {0, 0, 0}, 2};
   mbs.add_sensor(sn);
@@ -85,6 +100,24 @@ int main() {
     for (int q = 0; q < 4; ++q) p[q] /= n;
   }
   for (auto& v : yp) v = U(rng);
+  {  // body c near its reference pose, so that both tires touch
+    double* qc = y.data() + mbs.q_index(ic);
+    for (int q = 0; q < 3; ++q) qc[q] = c.r0[q] + 0.002 * U(rng);
+    double nrm = 0;
+    for (int q = 0; q < 4; ++q) qc[3 + q] = c.p0[q] + 0.002 * U(rng), nrm += qc[3 + q] * qc[3 + q];
+    for (int q = 0; q < 4; ++q) qc[3 + q] /= std::sqrt(nrm);
+  }
+  {  // the tires are in contact at this state (else their Jacobians would be trivially 0)
+    std::vector<double> out(model.output_info().size());
+    model.evaluate_outputs(0.37, y.data(), yp.data(), out.data());
+    for (size_t q = 0; q < out.size(); ++q) {
+      const std::string& nm = model.output_info()[q].name;
+      if (nm.size() > 3 && nm.compare(nm.size() - 3, 3, "_Fz") == 0) {
+        CHECK(out[q] > 100.0, "%s = %g N: tire not in contact", nm.c_str(), out[q]);
+        std::printf("%s = %.1f N\n", nm.c_str(), out[q]);
+      }
+    }
+  }
   for (double cj : {0.0, 2.0, 50.0}) {
     int outside = 0;
     const double err = compare(model, 0.37, y, yp, cj, outside);

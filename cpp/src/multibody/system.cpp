@@ -581,6 +581,79 @@ class ForceElement : public ElementT<ForceElement> {
   MarkerShape si_, sj_;
 };
 
+template <class S>
+void profile_at(const Profile* pr, const S& x, S& h, S& dh) {
+  h = S(0.0), dh = S(0.0);
+  if (pr == nullptr) return;
+  const double u = (ad::value(x) - pr->x0) / pr->dx;
+  const long n = static_cast<long>(pr->values.size());
+  if (!(u > 0)) {
+    h = S(pr->values.front());
+    return;
+  }
+  if (u >= n - 1) {
+    h = S(pr->values.back());
+    return;
+  }
+  const long k = static_cast<long>(u);
+  const S t = (x - S(pr->x0 + k * pr->dx)) / S(pr->dx);
+  const S t2 = t * t, t3 = t2 * t;
+  const double y0 = pr->values[k], y1 = pr->values[k + 1];
+  const double m0 = pr->slopes[k] * pr->dx, m1 = pr->slopes[k + 1] * pr->dx;
+  h = S(y0) * (S(2.0) * t3 - S(3.0) * t2 + S(1.0)) + S(m0) * (t3 - S(2.0) * t2 + t) +
+      S(y1) * (S(-2.0) * t3 + S(3.0) * t2) + S(m1) * (t3 - t2);
+  dh = (S(y0) * (S(6.0) * t2 - S(6.0) * t) + S(m0) * (S(3.0) * t2 - S(4.0) * t + S(1.0)) +
+        S(y1) * (S(-6.0) * t2 + S(6.0) * t) + S(m1) * (S(3.0) * t2 - S(2.0) * t)) / S(pr->dx);
+}
+
+// Tire forces of one wheel on its body. Local unknowns: the body block.
+class TireElement : public ElementT<TireElement> {
+ public:
+  TireElement(const TireParams& tp, const Profile* pr) : tp_(tp), pr_(pr) {}
+  template <class S>
+  void forces(const S* y, tire::UaContactKinematics<S>& k, tire::UaTireForces<S>& f,
+              V3<S>& Fw, V3<S>& Mw, V3<S>& arm, M3<S>& A) const {
+    const Pose<S> b = pose_of<S>(true, 0, y);
+    A = b.A;
+    const V3<S> s = cast3<S>(tp_.wheel.s);
+    const V3<S> w{y[10], y[11], y[12]};
+    tire::UaContactInput<S> c;
+    c.centre = add(b.r, mul(b.A, s));
+    c.velocity = add(V3<S>{y[7], y[8], y[9]}, mul(b.A, cross(w, s)));
+    c.axis = mul(b.A, cast3<S>(tp_.axis));
+    c.carrier_omega = mul(b.A, w);
+    c.normal = tp_.normal;
+    c.track = tp_.track;
+    S h, dh;
+    profile_at(pr_, S(dot(cast3<S>(tp_.track), c.centre) + S(tp_.profile_shift)), h, dh);
+    c.height = S(tp_.surface) + h;
+    c.slope = dh;
+    k = tire::ua_contact_kinematics(tp_.law, c);
+    // free rolling: the spin that makes the tread speed equal the contact point's
+    c.spin = k.V_x / k.R_e;
+    k = tire::ua_contact_kinematics(tp_.law, c);
+    f = tire::ua_tire(tp_.law, k.input);
+    Fw = add(add(scale(f.Fx + f.Frr, k.x), scale(f.Fy, k.y)), scale(f.Fz, k.n));
+    Mw = scale(f.Mz, k.n);
+    arm = mul_t(b.A, sub(k.point, b.r));
+  }
+  template <class S>
+  void run(double, const S* y, const S*, S* r) const {
+    for (int q = 0; q < 13; ++q) r[q] = S(0.0);
+    tire::UaContactKinematics<S> k;
+    tire::UaTireForces<S> f;
+    V3<S> Fw, Mw, arm;
+    M3<S> A;
+    forces(y, k, f, Fw, Mw, arm, A);
+    const V3<S> n = add(cross(arm, mul_t(A, Fw)), mul_t(A, Mw));
+    for (int q = 0; q < 3; ++q) r[7 + q] -= Fw[q], r[10 + q] -= n[q];
+  }
+
+ private:
+  TireParams tp_;
+  const Profile* pr_;
+};
+
 void check_flex(const BodyParams& b) {
   const FlexibleData& f = b.flex;
   const std::string who = "body '" + b.name + "': flex.";
@@ -688,6 +761,50 @@ int MultibodySystem::add_sensor(const SensorParams& s) {
   return static_cast<int>(sensors_.size()) - 1;
 }
 
+int MultibodySystem::add_profile(double x0, double dx, const std::vector<double>& values) {
+  if (!std::isfinite(x0) || !(dx > 0) || !std::isfinite(dx))
+    throw std::invalid_argument("profile: x0 must be finite and dx > 0");
+  if (values.size() < 3) throw std::invalid_argument("profile: needs at least 3 samples");
+  for (double v : values)
+    if (!std::isfinite(v)) throw std::invalid_argument("profile: values must be finite");
+  Profile p;
+  p.x0 = x0, p.dx = dx, p.values = values;
+  const size_t n = values.size();
+  p.slopes.resize(n);
+  // np.gradient(values, dx, edge_order=2)
+  for (size_t k = 1; k + 1 < n; ++k) p.slopes[k] = (values[k + 1] - values[k - 1]) / (2 * dx);
+  p.slopes[0] = (-3 * values[0] + 4 * values[1] - values[2]) / (2 * dx);
+  p.slopes[n - 1] = (3 * values[n - 1] - 4 * values[n - 2] + values[n - 3]) / (2 * dx);
+  profiles_.push_back(std::move(p));
+  elements_.clear();
+  return static_cast<int>(profiles_.size()) - 1;
+}
+
+int MultibodySystem::add_tire(const TireParams& t) {
+  if (t.wheel.body < 0 || t.wheel.body >= n_bodies())
+    throw std::invalid_argument("tire '" + t.name + "': wheel must be on a body of the system");
+  if (n_modes(t.wheel.body) != 0 || !bodies_[t.wheel.body].flex.empty())
+    throw std::invalid_argument("tire '" + t.name + "': the wheel's body must be rigid");
+  if (t.profile < -1 || t.profile >= static_cast<int>(profiles_.size()))
+    throw std::invalid_argument("tire '" + t.name + "': unknown profile " + std::to_string(t.profile));
+  if (!std::isfinite(t.surface) || !std::isfinite(t.profile_shift))
+    throw std::invalid_argument("tire '" + t.name + "': surface and profile_shift must be finite");
+  const V3<double> n = unit(t.normal, "tire normal"), x = unit(t.track, "tire track");
+  if (std::abs(dot(n, x)) > 1e-9)
+    throw std::invalid_argument("tire '" + t.name + "': track must be orthogonal to normal");
+  unit(t.axis, "tire axis");
+  try {
+    tire::validate(t.law);
+  } catch (const std::invalid_argument& e) {
+    throw std::invalid_argument("tire '" + t.name + "': " + e.what());
+  }
+  TireParams c = t;
+  c.normal = n, c.track = x, c.axis = unit(t.axis, "tire axis");
+  tires_.push_back(c);
+  elements_.clear();
+  return static_cast<int>(tires_.size()) - 1;
+}
+
 Index MultibodySystem::size() const { return n_block_ + 2 * n_constraints_ + n_bodies(); }
 
 void MultibodySystem::differential_ids(double* id) const {
@@ -747,6 +864,11 @@ void MultibodySystem::build_elements() const {
     if (e->moving_i()) body_idx(fp.i.body, e->idx);
     if (e->moving_j()) body_idx(fp.j.body, e->idx);
     if (!e->idx.empty()) elements_.push_back(std::move(e));
+  }
+  for (auto& tp : tires_) {
+    auto e = std::make_unique<TireElement>(tp, tp.profile >= 0 ? &profiles_[tp.profile] : nullptr);
+    body_idx(tp.wheel.body, e->idx);
+    elements_.push_back(std::move(e));
   }
   for (auto& e : elements_)
     if (e->idx.size() > static_cast<size_t>(kMaxLocal)) throw std::logic_error("element too large");
@@ -867,6 +989,11 @@ std::vector<OutputInfo> MultibodySystem::outputs() const {
                    "modal coordinate " + std::to_string(j + 1) + " of " + B.name});
   }
   o.push_back({name() + "_constraint_violation", "m", "largest |Phi| of joints and normalisations"});
+  for (auto& t : tires_) {
+    o.push_back({name() + "_" + t.name + "_Fz", "N", "normal force of tire " + t.name});
+    o.push_back({name() + "_" + t.name + "_Fy", "N", "lateral force of tire " + t.name});
+    o.push_back({name() + "_" + t.name + "_delta", "m", "deflection of tire " + t.name});
+  }
   const char* ax[3] = {"x", "y", "z"};
   for (auto& s : sensors_)
     for (int kind = 0; kind < 3; ++kind)
@@ -885,6 +1012,15 @@ void MultibodySystem::evaluate_outputs(double, const double* y, const double* yp
   for (int b = 0; b < n_bodies(); ++b)
     for (int k = 0; k < 7 + n_modes(b); ++k) out[o++] = y[q_index(b) + k];
   out[o++] = constraint_violation(y);
+  for (auto& tp : tires_) {
+    TireElement e(tp, tp.profile >= 0 ? &profiles_[tp.profile] : nullptr);
+    tire::UaContactKinematics<double> k;
+    tire::UaTireForces<double> f;
+    V3<double> Fw, Mw, arm;
+    M3<double> A;
+    e.forces(y + q_index(tp.wheel.body), k, f, Fw, Mw, arm, A);
+    out[o++] = f.Fz, out[o++] = f.Fy, out[o++] = k.input.delta;
+  }
   for (auto& sn : sensors_) {
     // acceleration by differentiating the velocity along (y, y'): one dual direction
     const int b = sn.at.body, n = block_size(b);

@@ -21,6 +21,7 @@
 #include "pcsim/contact/contact_body.hpp"
 #include "pcsim/multibody/rotation.hpp"
 #include "pcsim/solver/component.hpp"
+#include "pcsim/tire/ua_tire.hpp"
 
 namespace pcsim::mb {
 
@@ -105,6 +106,31 @@ struct ForceParams {
   V3<double> force{0, 0, 0};
 };
 
+// A UA tire (pcsim::tire::ua_tire) between a wheel on a rigid body and a track surface. The
+// surface is the plane n . p = surface + h(track . p + profile_shift), h a sampled profile
+// (add_profile; none: flat). The wheel has no spin state: it rolls freely (slip ratio 0), so
+// the longitudinal force is the rolling resistance; lateral force and aligning moment follow
+// from the slip angle, and the normal force from the penetration (no tension).
+struct TireParams {
+  std::string name;
+  Marker wheel;                      // wheel centre on a rigid body
+  V3<double> axis{0, 1, 0};          // spin axis in the body frame, axis x normal = travel
+  V3<double> normal{0, 0, 1};        // world nominal surface normal, surface -> wheel
+  V3<double> track{1, 0, 0};         // world track direction
+  double surface = 0;                // m, surface position along normal
+  int profile = -1;                  // profile index, -1 = flat
+  double profile_shift = 0;          // m
+  tire::UaTireParams law;
+};
+
+// A track-surface profile sampled at x0 + k dx, interpolated by cubic Hermite splines with
+// np.gradient slopes (C1; pcsim.irregularity.SampledProfile.evaluate is the same scheme);
+// beyond the samples the end values continue flat.
+struct Profile {
+  double x0 = 0, dx = 1;
+  std::vector<double> values, slopes;
+};
+
 class Element;
 
 class MultibodySystem : public Component {
@@ -116,6 +142,8 @@ class MultibodySystem : public Component {
   int add_joint(const JointParams& j);
   int add_force(const ForceParams& f);
   int add_sensor(const SensorParams& s);
+  int add_profile(double x0, double dx, const std::vector<double>& values);
+  int add_tire(const TireParams& t);
 
   Index size() const override;
   void differential_ids(double* id) const override;
@@ -153,6 +181,8 @@ class MultibodySystem : public Component {
   std::vector<JointParams> joints_;
   std::vector<ForceParams> forces_;
   std::vector<SensorParams> sensors_;
+  std::vector<Profile> profiles_;
+  std::vector<TireParams> tires_;
   std::vector<Index> block_;  // offset of each body's block within the component
   Index n_block_ = 0;
   int n_constraints_ = 0;
