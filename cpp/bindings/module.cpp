@@ -255,7 +255,12 @@ PYBIND11_MODULE(_core, m) {
       .def_readwrite("free_length", &mb::ForceParams::free_length)
       .def_readwrite("preload", &mb::ForceParams::preload)
       .def_readwrite("point_force", &mb::ForceParams::point_force)
-      .def_readwrite("force", &mb::ForceParams::force);
+      .def_readwrite("force", &mb::ForceParams::force)
+      .def_readwrite("bushing", &mb::ForceParams::bushing)
+      .def_readwrite("k3", &mb::ForceParams::k3)
+      .def_readwrite("c3", &mb::ForceParams::c3)
+      .def_readwrite("preload3", &mb::ForceParams::preload3)
+      .def_readwrite("offset", &mb::ForceParams::offset);
   py::class_<mb::MultibodySystem, Component>(m, "MultibodySystem")
       .def("add_body", &mb::MultibodySystem::add_body)
       .def("add_joint", &mb::MultibodySystem::add_joint)

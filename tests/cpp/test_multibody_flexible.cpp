@@ -71,6 +71,10 @@ int main() {
   s.name = "spring", s.i = {ia, {0, 0, 0}, 2}, s.j = {ib, {0, 0, 0}, 1};
   s.stiffness = 300, s.damping = 4, s.free_length = 0.2, s.preload = 10;
   mbs.add_force(s);
+  ForceParams bush;  // a bushing between the rigid and a flexible body (air-spring-like)
+  bush.name = "bushing", bush.bushing = true, bush.i = {ic, {0.1, 0.2, 0.3}}, bush.j = {ib, {0, 0, 0}, 1};
+  bush.k3 = {100, 200, 300}, bush.c3 = {3, 4, 5}, bush.preload3 = {1, -2, 30}, bush.offset = {0.1, 0, -0.2};
+  mbs.add_force(bush);
   ForceParams pf;
   pf.name = "push", pf.point_force = true, pf.i = {ib, {0, 0, 0}, 0}, pf.force = {1, 2, 3};
   mbs.add_force(pf);

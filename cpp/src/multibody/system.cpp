@@ -560,6 +560,18 @@ class ForceElement : public ElementT<ForceElement> {
     V3<S> Fi;  // world force on marker i (the opposite acts on marker j)
     if (f_.point_force) {
       Fi = cast3<S>(f_.force);
+    } else if (f_.bushing) {
+      const V3<S> rel = mul_t(Aj, sub(Pi, Pj));
+      const V3<S> d = sub(rel, cast3<S>(f_.offset));
+      V3<S> dd = mul_t(Aj, sub(Pdi, Pdj));
+      if (mj_) {
+        const int U = oj + 7 + nfj_;
+        dd = sub(dd, cross(V3<S>{y[U + 3], y[U + 4], y[U + 5]}, rel));
+      }
+      V3<S> Fb;
+      for (int k = 0; k < 3; ++k)
+        Fb[k] = S(f_.preload3[k]) - S(f_.k3[k]) * d[k] - S(f_.c3[k]) * dd[k];
+      Fi = mul(Aj, Fb);
     } else {
       const V3<S> d = sub(Pi, Pj);
       const V3<S> dd = sub(Pdi, Pdj);
@@ -746,6 +758,11 @@ int MultibodySystem::add_force(const ForceParams& f) {
       throw std::invalid_argument("force '" + f.name + "': unknown body index " + std::to_string(b));
   if (f.stiffness < 0 || f.damping < 0)
     throw std::invalid_argument("force '" + f.name + "': stiffness and damping must be >= 0");
+  for (int k = 0; k < 3; ++k)
+    if (!(f.k3[k] >= 0) || !(f.c3[k] >= 0) || !std::isfinite(f.k3[k]) || !std::isfinite(f.c3[k]))
+      throw std::invalid_argument("force '" + f.name + "': k3 and c3 must be finite and >= 0");
+  if (f.bushing && f.point_force)
+    throw std::invalid_argument("force '" + f.name + "': bushing and point_force exclude each other");
   ForceElement probe(f, f.i.body == kGround ? nullptr : &bodies_[f.i.body],
                      f.j.body == kGround ? nullptr : &bodies_[f.j.body]);
   forces_.push_back(f);

@@ -97,13 +97,18 @@ struct SensorParams {
 };
 
 // Translational spring-damper between two markers (preload at zero rate), or a constant
-// world-frame force at marker i when `point_force` is set.
+// world-frame force at marker i when `point_force` is set, or a linear bushing when `bushing`
+// is set: with d = A_j^T (P_i - P_j) - offset (body j axes) the force on marker i is
+// A_j (preload3 - k3 .* d - c3 .* d') (air springs, lateral dampers, traction links; the
+// moment of an anisotropic stiffness about the frame rotation, second order in d, is left out).
 struct ForceParams {
   std::string name;
   Marker i, j;
   double stiffness = 0, damping = 0, free_length = 0, preload = 0;
   bool point_force = false;
   V3<double> force{0, 0, 0};
+  bool bushing = false;
+  V3<double> k3{0, 0, 0}, c3{0, 0, 0}, preload3{0, 0, 0}, offset{0, 0, 0};
 };
 
 // A UA tire (pcsim::tire::ua_tire) between a wheel on a rigid body and a track surface. The
