@@ -288,10 +288,10 @@ PYBIND11_MODULE(_core, m) {
         if (y.ndim() != 1 || y.shape(0) < s.offset() + s.size()) throw py::value_error("y: too short");
         return s.kinetic_energy(y.data());
       })
-      .def("constraint_violation", [](const mb::MultibodySystem& s, const Vec& y) {
+      .def("constraint_violation", [](const mb::MultibodySystem& s, const Vec& y, double t) {
         if (y.ndim() != 1 || y.shape(0) < s.offset() + s.size()) throw py::value_error("y: too short");
-        return s.constraint_violation(y.data());
-      });
+        return s.constraint_violation(y.data(), t);
+      }, py::arg("y"), py::arg("t") = 0.0);
   py::class_<mb::MarkerContact>(m, "MarkerContact");
 
   py::class_<Model>(m, "Model")
@@ -321,6 +321,14 @@ PYBIND11_MODULE(_core, m) {
         auto& holder = md.add<MarkerContactHolder>(name + "_point", sys, marker, x0, speed);
         return &md.add<PenaltyContact>(name, b, holder.point, p);
       }, py::return_value_policy::reference_internal)
+      .def("multibody_systems", [](py::object self) {
+        Model& md = self.cast<Model&>();
+        py::list l;
+        for (auto& c : md.components())
+          if (auto* s = dynamic_cast<mb::MultibodySystem*>(c.get()))
+            l.append(py::cast(s, py::return_value_policy::reference_internal, self));
+        return l;
+      }, "the model's multibody systems (references kept alive with the model)")
       .def("finalize", &Model::finalize)
       .def_property_readonly("size", &Model::size)
       .def_property_readonly("nnz", [](const Model& md) { return md.pattern().nnz(); })
@@ -368,7 +376,11 @@ PYBIND11_MODULE(_core, m) {
       .def_readwrite("static_max_iterations", &SolverOptions::static_max_iterations)
       .def_readwrite("static_tolerance", &SolverOptions::static_tolerance)
       .def_readwrite("reinit_at_roots", &SolverOptions::reinit_at_roots)
-      .def_readwrite("store_states", &SolverOptions::store_states);
+      .def_readwrite("store_states", &SolverOptions::store_states)
+      .def_readwrite("initial_state", &SolverOptions::initial_state)
+      .def_readwrite("max_nonlinear_iterations", &SolverOptions::max_nonlinear_iterations)
+      .def_readwrite("nonlinear_convergence_coef", &SolverOptions::nonlinear_convergence_coef)
+      .def_readwrite("delta_cj_setup", &SolverOptions::delta_cj_setup);
 
   py::class_<Result>(m, "Result")
       .def_property_readonly("t", [](const Result& r) { return to_array(r.t); })

@@ -116,15 +116,78 @@ def _add_pantograph(model: _core.Model, beam: Any, v: Mapping[str, Mapping[str, 
     return mbs, panto
 
 
-def build_model(cfg: Any, preload: float | None = None, **kw: Any) -> _core.Model:
+def track_profiles(v: Mapping[str, Mapping[str, Any]], x_car0: float, travel: float):
+    """The sampled irregularity profiles per (surface, side) for the car's travel."""
+    from . import irregularity as irr
+
+    t = v["track"]
+    if t["spectrum"] == "none" or t["scale"] == 0.0:
+        return None
+    surfaces = ("running", "guiding", "stabilizing")
+    if t["spectrum"] == "table2":
+        spectra = {s: irr.table2_spectrum(s, alpha_unit=t["alpha_unit"]) for s in surfaces}
+    else:
+        spectra = {s: irr.iso8608_spectrum(t["iso_class"]) for s in surfaces}
+    veh = v["vehicle"]
+    tires = irr.monorail_tires(veh["bogie_distance"], veh["running_axle_distance"],
+                               veh["guide_axle_distance"])
+    # a profile holds at least two of its longest wavelengths (the generator's resolution)
+    travel = max(travel, 2.0 / t["n_min"])
+    track = irr.generate_track(spectra, tires, travel=travel, dx=t["dx"], n_min=t["n_min"],
+                               n_max=t["n_max"], seed=t["seed"], s0=x_car0, method=t["method"],
+                               width_psd_ratio=t["width_psd_ratio"])
+    if t["scale"] != 1.0:
+        return {k: irr.SampledProfile(p.x0, p.dx, p.values * t["scale"], p.name)
+                for k, p in track.profiles.items()}
+    return dict(track.profiles)
+
+
+def _add_vehicle(model: _core.Model, beam: Any, v: Mapping[str, Mapping[str, Any]],
+                 preload: float | None = None, at_rest: bool = False, **kw: Any):
+    """Car with the pantograph on its front bogie; the strip touches the busbar at load.x0.
+    `at_rest`: the same model with zero speed (its static equilibrium is the start state of
+    the moving one, see simulate)."""
+    from .pantograph import add_pantograph, geometry
+    from .vehicle import add_vehicle
+
+    p = dict(v["pantograph"])
+    if preload is not None:
+        p["spring_preload"] = preload
+    veh = v["vehicle"]
+    geo = geometry(p)
+    load = v["load"]
+    x_base = load["x0"] - geo.S[0]
+    x_car0 = x_base - veh["pantograph_x"] - veh["bogie_distance"] / 2
+    travel = load["speed"] * end_time(Values(v)) + 1.0
+    profiles = track_profiles(v, x_car0, travel)
+    mbs = model.add_multibody("car", [0.0, 0.0, -9.81])
+    speed = 0.0 if at_rest else load["speed"]
+    car = add_vehicle(_core, mbs, veh, x0=x_car0, speed=speed, profiles=profiles)
+    origin = [x_base, veh["busbar_y"] - geo.S[1], veh["pantograph_z"]]
+    bogie = car.bodies["front_bogie"]
+    xb = x_car0 + veh["bogie_distance"] / 2
+    zb = veh["bogie_com_height"] - car.heights["running_deflection"]
+    mount = _core.Marker(bogie, [origin[0] - xb, origin[1], origin[2] - zb])
+    panto = add_pantograph(_core, mbs, p, origin=origin, mount=mount, **kw)
+    contact = _contact_params(v["contact"], gap0=veh["busbar_y"] + v["contact"]["gap0"])
+    model.add_marker_contact("contact", beam, mbs, panto.strip_marker, load["x0"], speed, contact)
+    return mbs, panto, car
+
+
+def build_model(cfg: Any, preload: float | None = None, at_rest: bool = False,
+                **kw: Any) -> _core.Model:
     """The C++ model described by a validated configuration (not yet finalized). For the
-    multibody pantograph, `preload` overrides pantograph.spring_preload."""
+    multibody pantograph, `preload` overrides pantograph.spring_preload; for the vehicle,
+    `at_rest` builds it with zero speed."""
     v = _values(cfg)
     model = _core.Model()
     load = v["load"]
     beam = model.add_busbar("busbar", _busbar_params(v["busbar"], load))
     if load["kind"] == "pantograph":
         _add_pantograph(model, beam, v, preload, **kw)
+        return model
+    if load["kind"] == "vehicle":
+        _add_vehicle(model, beam, v, preload, at_rest=at_rest, **kw)
         return model
     if load["kind"] == "moving_force":
         model.add_moving_force("load", beam, load["x0"], load["speed"], load["force"])
@@ -153,8 +216,12 @@ def solver_options(cfg: Any) -> _core.SolverOptions:
     s = v["solver"]
     o = _core.SolverOptions()
     o.rtol, o.atol = s["rtol"], s["atol"]
+    multibody = v["load"]["kind"] in ("pantograph", "vehicle")
     o.max_step, o.initial_step = s["max_step"], s["initial_step"]
-    o.max_steps, o.max_order = s["max_steps"], s["max_order"]
+    if o.initial_step == 0.0 and multibody:
+        o.initial_step = 1e-5  # see solver.initial_step
+    o.max_steps = s["max_steps"]
+    o.max_order = s["max_order"] or (2 if multibody else 5)  # see solver.max_order
     o.t0 = 0.0
     o.t_end = end_time(Values(v))  # t_end = 0: until the load leaves the busbar
     o.output_interval = v["simulation"]["output_interval"]
@@ -162,10 +229,20 @@ def solver_options(cfg: Any) -> _core.SolverOptions:
     return o
 
 
+def moving_start_state(model: _core.Model, y_rest: np.ndarray, speed: float) -> np.ndarray:
+    """The rest state with every multibody body's forward velocity set to `speed`."""
+    y = np.array(y_rest, dtype=float)
+    model.finalize()
+    for mbs in model.multibody_systems():
+        for b in range(mbs.n_bodies):
+            y[mbs.u_index(b)] = speed
+    return y
+
+
 def static_contact_force(cfg: Any, preload: float, **kw: Any) -> tuple[float, np.ndarray]:
     """Contact force (N) at the static equilibrium of pantograph + busbar for a spring
     preload, and that equilibrium state."""
-    model = build_model(cfg, preload=preload, **kw)
+    model = build_model(cfg, preload=preload, at_rest=True, **kw)
     model.finalize()
     integ = _core.Integrator(model, solver_options(cfg))
     try:
@@ -208,13 +285,20 @@ def simulate(cfg: Any, progress: Callable[[float, float], Any] | None = None,
     t0 = _time.perf_counter()
     v = _values(cfg)
     calib = None
-    if v["load"]["kind"] == "pantograph":
+    opts = options if options is not None else solver_options(cfg)
+    if v["load"]["kind"] in ("pantograph", "vehicle"):
         calib = calibrate_preload(cfg)
         model = build_model(cfg, preload=calib["preload"])
+        if v["load"]["kind"] == "vehicle":
+            # start from the static equilibrium at rest, every body then moving at the speed
+            # (steady forward motion): the driven joints make x' = v, which a static solve
+            # with y' = 0 cannot satisfy
+            start = moving_start_state(model, calib["state"], v["load"]["speed"])
+            opts.initial_state = list(start)
+            opts.static_equilibrium = False
     else:
         model = build_model(cfg)
     model.finalize()
-    opts = options if options is not None else solver_options(cfg)
     res = _core.Integrator(model, opts).run(progress)
     out = res.outputs
     names = res.output_names

@@ -93,7 +93,7 @@ def test_ints_are_accepted_as_floats_and_stored_as_float():
 @pytest.mark.parametrize("data, expected", [
     (with_(MINIMAL, busbar={"EI": -1.0}), "busbar.EI: must be > 0 N m^2, got -1.0"),
     (with_(MINIMAL, busbar={"support_damping": -1.0}), "busbar.support_damping: must be >= 0 N s/m"),
-    (with_(MINIMAL, solver={"max_order": 6}), "solver.max_order: must be >= 1 and <= 5, got 6"),
+    (with_(MINIMAL, solver={"max_order": 6}), "solver.max_order: must be >= 0 and <= 5, got 6"),
     (with_(MINIMAL, busbar={"foo": 1}), "busbar.foo: unknown key (known keys: n_spans,"),
     (with_(MINIMAL, busbar={"ei": 1.0}), "busbar.ei: unknown key (did you mean 'EI'?"),
     (with_(MINIMAL, bogus={"a": 1}), "bogus: unknown section (known sections: simulation,"),

@@ -942,7 +942,7 @@ void MultibodySystem::jacobian(double t, const double* y, const double* yp, doub
   }
 }
 
-double MultibodySystem::constraint_violation(const double* y) const {
+double MultibodySystem::constraint_violation(const double* y, double t) const {
   build_elements();
   // the position-level rows are the residual's mu rows and normalisation rows
   double worst = 0;
@@ -951,7 +951,7 @@ double MultibodySystem::constraint_violation(const double* y) const {
   for (auto& e : elements_) {
     const size_t n = e->idx.size();
     for (size_t k = 0; k < n; ++k) yl[k] = y[e->idx[k]], ypl[k] = 0.0;
-    e->eval(0.0, yl, ypl, rl);
+    e->eval(t, yl, ypl, rl);
     for (size_t k = 0; k < n; ++k)
       if (e->idx[k] >= mu0) worst = std::max(worst, std::abs(rl[k]));
   }
@@ -1024,11 +1024,11 @@ std::vector<OutputInfo> MultibodySystem::outputs() const {
   return o;
 }
 
-void MultibodySystem::evaluate_outputs(double, const double* y, const double* yp, double* out) const {
+void MultibodySystem::evaluate_outputs(double t, const double* y, const double* yp, double* out) const {
   int o = 0;
   for (int b = 0; b < n_bodies(); ++b)
     for (int k = 0; k < 7 + n_modes(b); ++k) out[o++] = y[q_index(b) + k];
-  out[o++] = constraint_violation(y);
+  out[o++] = constraint_violation(y, t);
   for (auto& tp : tires_) {
     TireElement e(tp, tp.profile >= 0 ? &profiles_[tp.profile] : nullptr);
     tire::UaContactKinematics<double> k;

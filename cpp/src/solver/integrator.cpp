@@ -315,6 +315,12 @@ void SolverOptions::validate() const {
   nonneg(initial_step, "initial_step");
   if (max_steps < 1) throw std::invalid_argument("solver.max_steps: must be >= 1");
   if (max_order < 1 || max_order > 5) throw std::invalid_argument("solver.max_order: must be in 1..5");
+  if (max_nonlinear_iterations < 1)
+    throw std::invalid_argument("solver.max_nonlinear_iterations: must be >= 1");
+  if (!(nonlinear_convergence_coef > 0) || !std::isfinite(nonlinear_convergence_coef))
+    throw std::invalid_argument("solver.nonlinear_convergence_coef: must be > 0");
+  if (!(delta_cj_setup >= 0 && delta_cj_setup < 1))
+    throw std::invalid_argument("solver.delta_cj_setup: must be in [0, 1)");
   if (!std::isfinite(t0)) throw std::invalid_argument("solver.t0: must be finite");
   if (output_times.empty()) {
     if (!(t_end > t0) || !std::isfinite(t_end))
@@ -541,6 +547,14 @@ Result Integrator::run(const ProgressFn& progress) {
 
   // 1. Static equilibrium at t0.
   std::vector<double> y0 = model_.initial_guess();
+  if (!opt_.initial_state.empty()) {
+    if (opt_.initial_state.size() != y0.size())
+      throw std::invalid_argument("initial_state: expected " + std::to_string(y0.size()) +
+                                  " values, got " + std::to_string(opt_.initial_state.size()));
+    for (double v : opt_.initial_state)
+      if (!std::isfinite(v)) throw std::invalid_argument("initial_state: values must be finite");
+    y0 = opt_.initial_state;
+  }
   if (opt_.static_equilibrium) {
     try {
       newton_static(model_, opt_, t_first, y0, &st, s.A, s.ls, s.yp);
@@ -581,6 +595,9 @@ Result Integrator::run(const ProgressFn& progress) {
     if (any_algebraic) check(IDASetSuppressAlg(s.ida, SUNTRUE), "IDASetSuppressAlg");
     check(IDASetMaxNumSteps(s.ida, opt_.max_steps), "IDASetMaxNumSteps");
     check(IDASetMaxOrd(s.ida, opt_.max_order), "IDASetMaxOrd");
+    check(IDASetMaxNonlinIters(s.ida, opt_.max_nonlinear_iterations), "IDASetMaxNonlinIters");
+    check(IDASetNonlinConvCoef(s.ida, opt_.nonlinear_convergence_coef), "IDASetNonlinConvCoef");
+    check(IDASetDeltaCjLSetup(s.ida, opt_.delta_cj_setup), "IDASetDeltaCjLSetup");
     if (opt_.max_step > 0) check(IDASetMaxStep(s.ida, opt_.max_step), "IDASetMaxStep");
     if (opt_.initial_step > 0) check(IDASetInitStep(s.ida, opt_.initial_step), "IDASetInitStep");
     check(IDASetStopTime(s.ida, t_last), "IDASetStopTime");  // moved to events as they come

@@ -76,7 +76,9 @@ def _section_markdown(section: Section) -> list[str]:
     lines = [f"## [{section.name}]", "", _cell(section.doc), ""]
     if section.active_when is not None:
         key, value = section.active_when
-        lines += [f"This section is needed only when `{key} = {format_toml_value(value)}`; "
+        values = value if isinstance(value, tuple) else (value,)
+        cond = " or ".join(f"`{key} = {format_toml_value(v)}`" for v in values)
+        lines += [f"This section is needed only when {cond}; "
                   "otherwise it may be omitted (if present, it is validated in full).", ""]
     lines += ["| Key | Type | Unit | Default | Allowed | Description |",
               "|---|---|---|---|---|---|"]

@@ -109,12 +109,21 @@ SOLVER = Section(
         Param("max_step", float, "s", default=0.0, ge=0.0, doc=(
             "Largest internal step; 0 = unlimited (IDA's default).")),
         Param("initial_step", float, "s", default=0.0, ge=0.0, doc=(
-            "First internal step; 0 = IDA's own estimate.")),
+            "First internal step; 0 = automatic: IDA's own estimate, except for the "
+            "multibody models (load.kind = 'pantograph' or 'vehicle'), which start with "
+            "1e-5 s: IDA's estimate from the y' norms can be 1e-13 s there, where Newton on "
+            "the index-2 constraints is ill-conditioned and the start fails (measured).")),
         Param("max_steps", int, "-", default=50000, ge=1, doc=(
             "Maximum number of internal steps between two output times (IDA mxstep) "
             "before the run fails. Default: assumed generous; IDA's own default is 500.")),
-        Param("max_order", int, "-", default=5, ge=1, le=5, doc=(
-            "Maximum BDF order (IDA maxord); 5 is IDA's maximum and default.")),
+        Param("max_order", int, "-", default=0, ge=0, le=5, doc=(
+            "Maximum BDF order (IDA maxord). 0 = automatic: 5 (IDA's maximum and default) "
+            "for the busbar with a moving force or the oscillator; 2 for the multibody "
+            "models (load.kind = 'pantograph' or 'vehicle'): BDF2 is A-stable and steps over "
+            "the lightly damped kHz modes of the flexible links and the stiff joints, where "
+            "orders 3-5 (not A-stable) fail Newton and error tests every few steps; measured "
+            "on the car with the rigid-flexible pantograph at 40 km/h: 10x fewer wall seconds, "
+            "contact-force SD within 0.1 % of an order-5 run at rtol 1e-8.")),
     ),
     checks=(_check_steps,),
 )
@@ -261,12 +270,15 @@ LOAD = Section(
     "What moves along the busbar: a constant force or a pantograph (oscillator).",
     (
         Param("kind", str, "-", default="moving_force",
-              choices=("moving_force", "oscillator", "pantograph"),
+              choices=("moving_force", "oscillator", "pantograph", "vehicle"),
               doc=("'moving_force': a constant force `force` moving at `speed`; "
                    "'oscillator': the lumped-mass pantograph of [oscillator] in "
                    "penalty contact with the busbar (see [contact]); 'pantograph': the "
                    "multibody pantograph of [pantograph] (rigid or rigid-flexible) on a "
-                   "fixed base, in penalty contact with the busbar.")),
+                   "fixed base, in penalty contact with the busbar; 'vehicle': that "
+                   "pantograph on the front bogie of the car of [vehicle], running on the "
+                   "track-beam irregularity of [track]. load.x0 is where the strip touches "
+                   "the busbar at t = 0.")),
         Param("speed", float, "m/s", default=REQUIRED, gt=0.0,
               note="a speed of zero never crosses the busbar", doc=(
                   "Constant speed of the contact point along the busbar. Give exactly "
@@ -451,8 +463,123 @@ PANTOGRAPH = Section(
             "Modal damping ratio of every flexible mode. Default: assumed, 2 % (welded steel "
             "frames, 1-3 %).")),
     ),
-    active_when=("load.kind", "pantograph"),
+    active_when=("load.kind", ("pantograph", "vehicle")),
     checks=(_check_pantograph,),
+)
+
+
+# ---------------------------------------------------------------------------
+# [vehicle]
+
+_T3 = "Table 3 of the paper"
+
+
+def _f(name, unit, default, doc, **kw):
+    return Param(name, float, unit, default=default, doc=doc, **kw)
+
+
+VEHICLE = Section(
+    "vehicle",
+    "The straddle-monorail car (pcsim.vehicle): car body and two bogies (rigid, constant "
+    "forward speed load.speed), per bogie 4 running, 4 guide and 2 stabilizing UA tires "
+    "(parameters: pcsim.tire.PRESETS, each with its basis), two air springs, a lateral damper "
+    "and a traction link. Heights z are above the beam top (running surface), y from the beam "
+    "centre line. Values not in the paper are assumed (said so below).",
+    (
+        _f("car_mass", "kg", 28600.0, _T3 + ": mass of the head car 28.6 t (printed '28.6 mm'; "
+           "model notes 2.5: tonnes). Includes the two bogies.", gt=0.0),
+        _f("payload", "kg", 15400.0, "Passengers. Default: assumed, the load that makes the "
+           "axle load equal to " + _T3 + "'s 11000 kg on 4 axles: 4 x 11000 - 28600.", ge=0.0),
+        _f("bogie_mass", "kg", 5500.0, "Mass of one bogie (frame, motor, tires). Default: "
+           "assumed, typical straddle-monorail bogie 5-6 t.", gt=0.0),
+        Param("bogie_inertia", list, "kg m^2", default=[3500.0, 4500.0, 5500.0], gt=0.0,
+              min_len=3, max_len=3, doc="Bogie roll, pitch, yaw inertia about its centre of "
+              "mass. Default: assumed, a 5.5 t frame about 3 m x 2.5 m."),
+        _f("car_length", "m", 15.5, _T3 + ": length of the head car (body inertia as a uniform "
+           "box).", gt=0.0),
+        _f("car_width", "m", 2.98, _T3 + ": width of the car body.", gt=0.0),
+        _f("car_height", "m", 3.0, "Car body height for its inertia. Default: assumed.", gt=0.0),
+        _f("car_com_height", "m", 1.9, "Centre of mass of the car body above the beam top. "
+           "Default: assumed (floor above the bogies, body about 3 m high).", gt=0.0),
+        _f("bogie_com_height", "m", 0.45, "Bogie centre of mass above the beam top. Default: "
+           "assumed, near the running-wheel axle height.", gt=0.0),
+        _f("bogie_distance", "m", 9.6, _T3 + ": distance of the two bogies.", gt=0.0),
+        _f("running_axle_distance", "m", 1.5, _T3 + ": axle distance of the running wheels.", gt=0.0),
+        _f("guide_axle_distance", "m", 2.5, _T3 + ": axle distance of the guide wheels.", gt=0.0),
+        _f("beam_width", "m", 0.85, "Track beam width (model notes 1 / 2.5).", gt=0.0),
+        _f("running_tire_y", "m", 0.2, "Lateral offset of the running tires from the beam "
+           "centre (a tire each side of the axle). Default: assumed, on the 0.85 m beam top.", gt=0.0),
+        _f("guide_z", "m", -0.25, "Height of the guide-wheel centres (on the upper beam "
+           "sides). Default: assumed."),
+        _f("stabilizing_z", "m", -1.1, "Height of the stabilizing-wheel centres (lower beam "
+           "sides; the beam is 1.5 m high). Default: assumed."),
+        _f("guide_preload", "N", 10e3, "Preload of each guide tire against the beam side. "
+           "Default: pcsim.tire.NOMINAL_LOAD (assumed, about 1/5 of a running tire's load).", ge=0.0),
+        _f("stabilizing_preload", "N", 10e3, "Preload of each stabilizing tire. Default: "
+           "assumed, as the guide tires.", ge=0.0),
+        _f("air_spring_y", "m", 1.0, "Lateral half distance of the two air springs. Default: "
+           "assumed.", gt=0.0),
+        _f("air_spring_z", "m", 1.0, "Air-spring height. Default: assumed.", gt=0.0),
+        _f("air_spring_k_vertical", "N/m", 3.5e5, "Vertical stiffness of one air spring. "
+           "Default: assumed, typical metro air spring 0.3-0.5 MN/m.", ge=0.0),
+        _f("air_spring_k_horizontal", "N/m", 1.5e5, "Longitudinal and lateral stiffness of one "
+           "air spring. Default: assumed, 0.1-0.2 MN/m.", ge=0.0),
+        _f("air_spring_c_vertical", "N s/m", 2.0e4, "Vertical damping of one air spring "
+           "(orifice). Default: assumed.", ge=0.0),
+        _f("air_spring_c_horizontal", "N s/m", 2.0e3, "Horizontal damping of one air spring. "
+           "Default: assumed.", ge=0.0),
+        _f("lateral_damper", "N s/m", 3.0e4, "Secondary lateral damper, one per bogie. Default: "
+           "assumed, typical 20-50 kN s/m.", ge=0.0),
+        _f("traction_stiffness", "N/m", 5e6, "Longitudinal stiffness of the traction link. "
+           "Default: assumed.", ge=0.0),
+        _f("traction_damping", "N s/m", 5e4, "Longitudinal damping of the traction link. "
+           "Default: assumed.", ge=0.0),
+        _f("traction_z", "m", 0.8, "Traction-link height. Default: assumed.", gt=0.0),
+        _f("pantograph_x", "m", 0.0, "Pantograph base position along the front bogie from its "
+           "centre. Default: assumed, at the bogie centre."),
+        _f("pantograph_z", "m", -0.4, "Height of the pantograph mechanism plane (and of the "
+           "busbar's contact line). Default: assumed, below the beam top, at the busbar."),
+        _f("busbar_y", "m", -0.505, "Lateral position of the busbar's contact surface (on the "
+           "-y beam side, facing outward). Default: assumed, 80 mm outside the beam face "
+           "(insulator bracket).", lt=0.0),
+    ),
+    active_when=("load.kind", "vehicle"),
+)
+
+
+# ---------------------------------------------------------------------------
+# [track]
+
+TRACK = Section(
+    "track",
+    "Track-beam irregularity (pcsim.irregularity): one random profile per surface (running, "
+    "guiding, stabilizing) and beam side, from the paper's rational spectrum (Eq. 27, Table 2) "
+    "or ISO 8608, left and right faces from a common alignment plus a width term.",
+    (
+        Param("spectrum", str, "-", default="table2", choices=("table2", "iso8608", "none"),
+              doc="'table2': Eq. 27 with Table 2's alpha, beta, n per surface; 'iso8608': class "
+                  "iso_class for every surface; 'none': smooth track."),
+        Param("alpha_unit", str, "-", default="cm2", choices=("cm2", "m2", "mm2"), doc=(
+            "Unit of Table 2's alpha. Default 'cm2' (model notes 2.6: read in m^2 Table 2 "
+            "gives 45-75 mm rms, not credible for a precast beam; in cm^2 0.45-0.75 mm).")),
+        Param("iso_class", str, "-", default="A", choices=tuple("ABCDEFGH"), doc=(
+            "ISO 8608 class for spectrum = 'iso8608' (geometric-mean class value, waviness "
+            "2). Default A.")),
+        _f("n_min", "1/m", 0.02, "Lowest spatial frequency generated. Default: assumed, "
+           "wavelengths up to 50 m (about two spans).", gt=0.0),
+        _f("n_max", "1/m", 4.0, "Highest spatial frequency generated. Default: assumed, "
+           "0.25 m wavelengths (shorter ones are filtered by the tire contact patch).", gt=0.0),
+        _f("dx", "m", 0.05, "Profile sampling step. Default: assumed, 5 samples per shortest "
+           "wavelength.", gt=0.0),
+        Param("method", str, "-", default="ifft", choices=("ifft", "harmonic"), doc=(
+            "Generator: inverse FFT (default) or harmonic superposition.")),
+        Param("seed", int, "-", default=1, ge=0, doc="Random seed (numpy.random.Generator)."),
+        _f("width_psd_ratio", "-", 0.1, "Spectrum of the left-right difference over the "
+           "alignment's. Default: pcsim.irregularity.DEFAULT_WIDTH_PSD_RATIO (assumed; faces "
+           "correlated at 0.95).", ge=0.0),
+        _f("scale", "-", 1.0, "Factor on every profile (0 switches the irregularity off).", ge=0.0),
+    ),
+    active_when=("load.kind", "vehicle"),
 )
 
 
@@ -515,5 +642,5 @@ LIMITS = Section(
 )
 
 
-SCHEMA = Schema((SIMULATION, SOLVER, BUSBAR, LOAD, OSCILLATOR, PANTOGRAPH, CONTACT, OUTPUT,
-                 LIMITS))
+SCHEMA = Schema((SIMULATION, SOLVER, BUSBAR, LOAD, OSCILLATOR, PANTOGRAPH, VEHICLE, TRACK,
+                 CONTACT, OUTPUT, LIMITS))

@@ -441,8 +441,10 @@ class Schema:
         for section in deferred:
             key, wanted = section.active_when
             s_name, _, k_name = key.partition(".")
-            if values.get(s_name, {}).get(k_name, object()) == wanted:
-                context = f" when {key} = {format_value(wanted)}"
+            wanted_set = wanted if isinstance(wanted, tuple) else (wanted,)
+            got = values.get(s_name, {}).get(k_name, object())
+            if any(got == w for w in wanted_set):
+                context = f" when {key} = {format_value(got)}"
                 values[section.name] = self._validate_section(section, {}, errors, context)
 
         # Keep declaration order for the output regardless of deferral.

@@ -174,7 +174,7 @@ class MultibodySystem : public Component {
   // mass, centre of mass (body frame) and inertia about the frame origin at q_f = 0.
   std::vector<double> mass_matrix(int b, const double* y) const;
   // Largest |Phi| of the joints and normalisations at y (constraint drift).
-  double constraint_violation(const double* y) const;
+  double constraint_violation(const double* y, double t = 0) const;
   // Kinetic energy at y.
   double kinetic_energy(const double* y) const;
   const V3<double>& gravity() const { return gravity_; }

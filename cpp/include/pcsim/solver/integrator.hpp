@@ -36,6 +36,12 @@ struct SolverOptions {
   double static_tolerance = 1e-6;
   bool reinit_at_roots = true;       // restart IDA at contact switches (the residual has a kink)
   bool store_states = false;         // keep the full state vector at output times
+  int max_nonlinear_iterations = 4;  // IDASetMaxNonlinIters (IDA's default 4)
+  double nonlinear_convergence_coef = 0.33;  // IDASetNonlinConvCoef (IDA's default 0.33)
+  double delta_cj_setup = 0.25;      // IDASetDeltaCjLSetup: relative cj change that triggers a
+                                     // new Jacobian (IDA's default 0.25)
+  std::vector<double> initial_state; // if set: the start state instead of the model's guess
+                                     // (e.g. a steady state solved elsewhere)
 
   void validate() const;  // throws std::invalid_argument naming the option
 };
