@@ -239,9 +239,14 @@ def moving_start_state(model: _core.Model, y_rest: np.ndarray, speed: float) -> 
     return y
 
 
-def static_contact_force(cfg: Any, preload: float, **kw: Any) -> tuple[float, np.ndarray]:
-    """Contact force (N) at the static equilibrium of pantograph + busbar for a spring
-    preload, and that equilibrium state."""
+def static_contact_force(cfg: Any, preload: float, x0: float | None = None,
+                         **kw: Any) -> tuple[float, np.ndarray]:
+    """Contact force (N) at the static equilibrium of pantograph + busbar (+ car, at rest)
+    for a spring preload, with the strip at `x0` (default load.x0), and that state."""
+    if x0 is not None:
+        v = {k: dict(sec) for k, sec in _values(cfg).items()}
+        v["load"]["x0"] = float(x0)
+        cfg = v
     model = build_model(cfg, preload=preload, at_rest=True, **kw)
     model.finalize()
     integ = _core.Integrator(model, solver_options(cfg))
@@ -254,26 +259,56 @@ def static_contact_force(cfg: Any, preload: float, **kw: Any) -> tuple[float, np
     return float(out[list(model.output_names).index("contact_force")]), np.array(y)
 
 
+def calibration_positions(cfg: Any) -> list[float]:
+    """Strip positions of the preload calibration: load.x0 and three more a quarter span
+    apart (one busbar span in all, where the busbar has room), whose mean static force is
+    the target."""
+    v = _values(cfg)
+    x0, span = v["load"]["x0"], v["busbar"]["span_length"]
+    length = v["busbar"]["n_spans"] * span
+    xs = [x0 + k * span / 4 for k in range(4)]
+    return [x for x in xs if x < length - 1e-9] or [x0]
+
+
 def calibrate_preload(cfg: Any, tol: float = 1e-4, max_iter: int = 20, **kw: Any) -> dict[str, Any]:
-    """Pantograph-spring preload that gives pantograph.static_contact_force at the static
-    equilibrium of pantograph + busbar (secant iteration on full static solves; the force is
-    nearly linear in the preload, so two or three solves suffice). Raises RuntimeError if
-    it does not converge."""
+    """Pantograph-spring preload whose static contact force, averaged over one busbar span
+    (static equilibria at `calibration_positions`), is pantograph.static_contact_force: the
+    mean contact force of a crossing then equals the target (the force at a single position
+    depends on where in the span it is, by the busbar's deflection times the pantograph's
+    stiffness). Secant iteration on full static solves (the force is affine in the preload
+    to round-off, so two iterations suffice). Returns the preload, the span-mean force, the
+    force and the static state at load.x0 (the start of a run), and the number of solves.
+    Raises RuntimeError if it does not converge."""
     v = _values(cfg)
     target = v["pantograph"]["static_contact_force"]
+    xs = calibration_positions(cfg)
+    solves = 0
+
+    def mean_force(p):
+        nonlocal solves
+        forces, state = [], None
+        for k, x in enumerate(xs):
+            f, y = static_contact_force(cfg, p, x0=x, **kw)
+            solves += 1
+            forces.append(f)
+            if k == 0:
+                state = y
+        return float(np.mean(forces)), forces[0], state
+
     p0 = v["pantograph"]["spring_preload"]
     if p0 == 0.0:  # a scale for the first secant step: the strip force times a lever ratio
         p0 = 5.0 * target
     p1 = p0 * 1.2 + 10.0
-    f0, _ = static_contact_force(cfg, p0, **kw)
-    f1, y1 = static_contact_force(cfg, p1, **kw)
-    for it in range(2, max_iter):
+    f0, _, _ = mean_force(p0)
+    f1, fx0, y1 = mean_force(p1)
+    for _ in range(max_iter):
         if abs(f1 - target) < tol:
-            return {"preload": p1, "contact_force": f1, "solves": it, "state": y1}
+            return {"preload": p1, "contact_force": f1, "contact_force_x0": fx0,
+                    "positions": xs, "solves": solves, "state": y1}
         if f1 == f0:
             break
         p0, f0, p1 = p1, f1, p1 + (target - f1) * (p1 - p0) / (f1 - f0)
-        f1, y1 = static_contact_force(cfg, p1, **kw)
+        f1, fx0, y1 = mean_force(p1)
     raise RuntimeError(f"pantograph.spring_preload: calibration to {target} N did not converge "
                        f"(last preload {p1:.6g} N gave {f1:.6g} N)")
 
@@ -309,7 +344,8 @@ def simulate(cfg: Any, progress: Callable[[float, float], Any] | None = None,
     stats = dict(res.stats)
     if calib is not None:
         stats["pantograph_spring_preload"] = calib["preload"]
-        stats["static_contact_force"] = calib["contact_force"]
+        stats["static_contact_force"] = calib["contact_force"]  # span mean
+        stats["static_contact_force_x0"] = calib["contact_force_x0"]
         stats["calibration_solves"] = calib["solves"]
     return SimulationResult(time=np.array(res.t), signals=signals, units=units,
                             descriptions=desc, stats=stats, status=res.status,

@@ -390,9 +390,11 @@ PANTOGRAPH = Section(
             "frame and steady rod flexible (floating frame of reference, modal coordinates), "
             "base, head base and strip base rigid, as in the paper.")),
         Param("static_contact_force", float, "N", default=58.68, gt=0.0, doc=(
-            "Static contact force the pantograph spring preload is calibrated to (static "
-            "equilibrium of pantograph + busbar). Default 58.68 N: the paper's mean contact "
-            "force (Tables 4-7).")),
+            "Static contact force the pantograph spring preload is calibrated to: the mean "
+            "of the static equilibria (pantograph + busbar, + car at rest) with the strip at "
+            "load.x0 and three more points a quarter span apart, i.e. over one span, so "
+            "that a crossing's mean contact force equals it (pcsim.model.calibrate_preload). "
+            "Default 58.68 N: the paper's mean contact force (Tables 4-7).")),
         Param("spring_preload", float, "N", default=0.0, doc=(
             "Tension of the pantograph spring at the working position. Calibrated by "
             "pcsim (pcsim.model.calibrate_preload) so that the static contact force is "
@@ -428,10 +430,14 @@ PANTOGRAPH = Section(
         Param("damper_damping", float, "N s/m", default=150.0, ge=0.0, doc=(
             "Damping coefficient of the damping cylinder (positive-pole pantograph, paper "
             "2.1). Default: assumed.")),
-        Param("head_spring_stiffness", float, "N/m", default=8000.0, ge=0.0, doc=(
-            "Head suspension between head base and strip base (along y). Default: assumed, "
-            "order of collector-head springs. Its preload is the static contact force, so "
-            "that the strip sits at its working position under the static force.")),
+        Param("head_spring_stiffness", float, "N/m", default=25000.0, ge=0.0, doc=(
+            "Head suspension between head base and strip base (along y). Its preload is the "
+            "static contact force, so that the strip sits at its working position under the "
+            "static force. Default: calibrated (not in our copy of Table 1): puts the "
+            "pantograph's head mode (rigid model on a 2-span default busbar, "
+            "pcsim.analysis.linearized_modes) at 9.20 Hz, the speed-independent peak of the "
+            "paper's head-acceleration spectra (Figs. 18-21: 9.05-9.47 Hz); checked in "
+            "tests/python/test_pantograph.py. 8000 N/m gives 6.2 Hz, 15000 N/m 7.8 Hz.")),
         Param("head_spring_damping", float, "N s/m", default=20.0, ge=0.0, doc=(
             "Head suspension damping. Default: assumed.")),
         Param("head_mass", float, "kg", default=2.5, gt=0.0, doc=(
