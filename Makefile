@@ -59,11 +59,14 @@ test-sanitize: deps
 	  PYTHONPATH=$(abspath $(SAN_BUILD))/python $(PY) -m pytest -q -m "not slow" \
 	  -p no:cacheprovider tests/python
 
+# The main job: the paper's four-speed study (8 speed x model combinations, 5 irregularity
+# seeds each) into out/four_speeds (summary.csv, report.md, plots/, one results file per case).
 demo: install
-	$(PY) examples/demo.py --out out/demo
+	$(PY) -m pcsim study examples/four_speeds.toml --out out/four_speeds
 
 bench: install
 	$(PY) benchmarks/bench_busbar.py
+	$(PY) benchmarks/bench_study.py
 
 docs: install
 	$(PY) -m pcsim.config.docs docs/config.md
