@@ -127,15 +127,16 @@ class PlanarLinkage:
         """Configuration and spring preload (tension at the working position) for a static
         contact force `force` with the busbar surface displaced by `w` (+y) and contact
         stiffness `kc`: the strip sits at S0_y + w + force / kc; the slide balances the
-        head spring (preloaded to `force`) against the contact force's component along the
-        tilted slide; virtual work in theta at fixed s gives the spring tension."""
+        head spring (compressed by static_contact_force at s = 0, the schema's definition)
+        against the contact force's component along the tilted slide; virtual work in theta
+        at fixed s gives the spring tension."""
         p, kc = self.p, self.kc if kc is None else kc
-        kh = p["head_spring_stiffness"]
+        kh, f_head = p["head_spring_stiffness"], p["static_contact_force"]
         s = 0.0
-        for _ in range(6):
+        for _ in range(8):
             th = brentq(lambda t: self.y_strip([t, s]) - self.S0[1] - w - force / kc, -0.1, 0.1,
                         xtol=1e-15)
-            s = force * (1.0 - np.cos(self.pos([th, s])["psi"])) / kh
+            s = (f_head - force * np.cos(self.pos([th, s])["psi"])) / kh
         q = np.array([th, s])
         dy = _jac(self.y_strip, q)[0, 0]
         dl = _jac(self.spring_length, q)[0, 0]
@@ -202,19 +203,24 @@ def test_calibrated_static_force_and_static_start(model):
     target = cfg["pantograph.static_contact_force"]
     assert target == 58.68
     calib = M.calibrate_preload(cfg)
-    # calibrate_preload's own tolerance is 1e-4 N; assert the residual it reached
+    # the target is the mean of the static forces at the calibration positions (one span);
+    # calibrate_preload's own tolerance is 1e-4 N: assert the residual it reached
+    forces = [M.static_contact_force(cfg, calib["preload"], x0=x)[0] for x in calib["positions"]]
+    assert calib["positions"][0] == X0 and len(forces) == 4
+    assert abs(np.mean(forces) - target) < 1e-4
     assert abs(calib["contact_force"] - target) < 1e-4
-    f, _ = M.static_contact_force(cfg, calib["preload"])
-    assert abs(f - target) < 1e-4
+    assert forces[0] == pytest.approx(calib["contact_force_x0"], abs=1e-9)
     r = M.simulate(cfg)
     assert r.ok, r.message
     print(f"{model}: preload {calib['preload']:.6f} N, static force residual "
-          f"{calib['contact_force'] - target:.3e} N, F(t=0) - target "
-          f"{r.signals['contact_force'][0] - target:.3e} N, max constraint violation "
+          f"{calib['contact_force'] - target:.3e} N (span mean), static force at x0 "
+          f"{calib['contact_force_x0']:.6f} N, F(t=0) - that {r.signals['contact_force'][0] - calib['contact_force_x0']:.3e} N, "
+          f"max constraint violation "
           f"{np.abs(r.signals['panto_constraint_violation']).max():.2e}")
     assert r.stats["pantograph_spring_preload"] == pytest.approx(calib["preload"], rel=1e-12)
-    # the run starts from the static state: F(0) is the calibrated static force
-    assert abs(r.signals["contact_force"][0] - target) < 1e-4
+    # the run starts from the static state at x0: F(0) is the static force there
+    assert abs(r.signals["contact_force"][0] - calib["contact_force_x0"]) < 1e-4
+    assert abs(r.stats["static_contact_force"] - target) < 1e-4
     assert np.abs(r.signals["panto_constraint_violation"]).max() < 1e-8
 
 
@@ -236,18 +242,19 @@ def test_preload_against_virtual_work(EI):
     planar linkage (busbar on rigid pins, its deflection under the force from the closed-form
     two-span formula: 0.55 um at EI = 1.61e9, 5.5 mm at the schema's 1.61e5 N m^2).
 
-    Error budget of the comparison: calibration tolerance 1e-8 N on the force times the lever
-    ratio dT/dF = 7.1 -> 7e-8 N; central differences (h = 1e-6 rad) ~1e-12 relative; the
+    The comparison is at the static force pcsim reached at x0 with its calibrated preload
+    (calibrate_preload targets the mean over one span; the head spring's preload stays the
+    target, so the strip slides by (target - F) / k_head). Error budget: central differences (h = 1e-6 rad) ~1e-12 relative; the
     Hermite busbar is nodally exact for a point load at a node. Tolerance 1e-5 N, 100x that
     budget; without the busbar deflection the error would be dT/dw * w = 590 N/m * w
     (3.2e-4 N at EI = 1.61e9, 3.3 N at 1.61e5), without the contact penetration F/k_c
     0.7 N."""
     cfg = config("rigid", busbar={"rigid_supports": True, "EI": EI})
     lk = linkage(cfg)
-    F = cfg["pantograph.static_contact_force"]
+    calib = M.calibrate_preload(cfg, tol=1e-8)
+    F = calib["contact_force_x0"]  # pcsim's static force at x0 for its calibrated preload
     w = two_span_deflection(F, EI)
     _, tension, preload_vw = lk.statics(F, w=w)
-    calib = M.calibrate_preload(cfg, tol=1e-8)
     print(f"EI {EI:g}: busbar deflection {w:.3e} m, virtual work {preload_vw:.7f} N, pcsim "
           f"{calib['preload']:.7f} N, difference {calib['preload'] - preload_vw:.2e} N")
     assert abs(calib["preload"] - preload_vw) < 1e-5
@@ -255,18 +262,19 @@ def test_preload_against_virtual_work(EI):
 
 def test_rigid_flexible_preload_tends_to_virtual_work():
     """The rigid-flexible model's links yield under the spring and contact loads, which
-    changes the preload a little (measured 6.5e-3 N of 414 N at stiffness_scale 1). Bound at
+    changes the preload a little (measured 6e-3 N of 414 N at stiffness_scale 1). Bound at
     scale 1: 0.05 N, the preload sensitivity to the strip position (590 N/m) times an
     estimate of the strip's displacement by the lower frame's bending under the spring
     moment (0.06 m x 414 N = 25 N m, M L^2 / 2 EI = 8e-5 m with EI = 2.6e4 N m^2). Stiffened
     1000x the difference must fall below 1e-3 N (rigid limit)."""
     EI = 1.61e9
     cfg = config("rigid-flexible", busbar={"rigid_supports": True, "EI": EI})
-    F = cfg["pantograph.static_contact_force"]
-    _, _, preload_vw = linkage(cfg).statics(F, w=two_span_deflection(F, EI))
+    lk = linkage(cfg)
     d = {}
     for s in (1.0, 1000.0):
-        d[s] = M.calibrate_preload(cfg, tol=1e-8, stiffness_scale=s)["preload"] - preload_vw
+        calib = M.calibrate_preload(cfg, tol=1e-8, stiffness_scale=s)
+        F = calib["contact_force_x0"]
+        d[s] = calib["preload"] - lk.statics(F, w=two_span_deflection(F, EI))[2]
     print(f"rigid-flexible preload - virtual work: {d[1.0]:.3e} N (scale 1), "
           f"{d[1000.0]:.3e} N (scale 1000)")
     assert abs(d[1.0]) < 0.05
@@ -282,7 +290,24 @@ def _static_modes(cfg, f_max, **kw):
     model.finalize()
     y, _ = _core.Integrator(model, M.solver_options(cfg)).solve_static(model, 0.0,
                                                                        model.initial_guess())
-    return linearized_modes(model, np.asarray(y), f_max=f_max)
+    y = np.asarray(y)
+    modes = linearized_modes(model, y, f_max=f_max)
+    # strip-base motion of each mode (y: in plane, toward the busbar; z: out of plane)
+    names = list(model.output_names)
+    iy, iz = names.index("panto_strip_base_y"), names.index("panto_strip_base_z")
+    zero = np.zeros(model.size)
+
+    def strip(u, h=1e-7):
+        o = (np.asarray(model.evaluate_outputs(0.0, y + h * u, zero))
+             - np.asarray(model.evaluate_outputs(0.0, y - h * u, zero))) / (2 * h)
+        return o[[iy, iz]]
+
+    V = modes["vectors"]
+    V = V / np.abs(V).max(axis=0)
+    modes["strip_yz"] = np.array([np.abs(strip(V[:, k].real) + 1j * strip(V[:, k].imag))
+                                  for k in range(V.shape[1])])
+    modes["force_x0"] = calib["contact_force_x0"]
+    return modes
 
 
 def _stiff_support(model, damped=True):
@@ -310,7 +335,7 @@ def test_rigid_frequencies_against_lagrangian_model():
     panto = f[f < 0.5 * f_bus]
     lk = linkage(cfg)
     c_bus = SPAN**3 / (48 * 1.61e9)
-    F = cfg["pantograph.static_contact_force"]
+    F = modes["force_x0"]
     hand = lk.frequencies(F, w=F * c_bus, kc=1.0 / (1.0 / lk.kc + c_bus))
     print(f"rigid pantograph on a stiff support: pcsim {panto} Hz, hand model {hand} Hz; "
           f"busbar's first mode {f[f > 0.5 * f_bus][0]:.2f} Hz (beam theory {f_bus:.2f})")
@@ -319,27 +344,33 @@ def test_rigid_frequencies_against_lagrangian_model():
     assert f[f > 0.5 * f_bus][0] == pytest.approx(f_bus, rel=1e-3)  # 10 Hermite elements
 
 
+def _in_plane(m, n=2):
+    """The n lowest modes whose strip-base motion is in plane (|y| > |z|)."""
+    yz = m["strip_yz"]
+    return m["frequency"][yz[:, 0] > yz[:, 1]][:n]
+
+
 def test_frequencies_both_models_and_flexible_convergence():
-    """Report both models' frequencies (default damping); the rigid-flexible model's two
-    in-plane mechanism modes lie within 1 % of the rigid model's (link compliance in series
-    with the 7e3 N/m head spring + contact: the links are ~1e6 N/m at the strip, so < 1 %
-    in stiffness, < 0.5 % in frequency; measured 0.2 %) and, with the links stiffened 100x,
-    within 2e-4 (the compliance effect falls like 1/scale)."""
+    """Report both models' frequencies (default damping). The rigid-flexible model adds the
+    links' modes, out of plane too (the lowest, ~31 Hz, is the linkage swaying out of its
+    plane on the links' bending); the in-plane mechanism modes are picked by the strip's
+    motion (|y| > |z|). They lie within 1 % of the rigid model's (link compliance in series
+    with the head spring and contact: the links are ~1e6 N/m at the strip against 2e4 N/m,
+    < 2 % in stiffness, < 1 % in frequency) and, with the links stiffened 100x, 100x closer
+    (1e-4: the compliance effect falls like 1/scale)."""
     out = {}
     for model in MODELS:
         m = _static_modes(_stiff_support(model), f_max=2000.0)
         out[model] = m
         print(f"{model}: f = {np.round(m['frequency'], 3)} Hz, zeta = "
-              f"{np.round(m['damping_ratio'], 4)}")
+              f"{np.round(m['damping_ratio'], 4)}, in plane: {np.round(_in_plane(m, 99), 3)}")
     fr = out["rigid"]["frequency"][:2]
-    ff = out["rigid-flexible"]["frequency"]
-    near = np.array([ff[np.argmin(np.abs(ff - x))] for x in fr])
+    near = _in_plane(out["rigid-flexible"])
     assert np.all(np.abs(near / fr - 1) < 1e-2), (near, fr)
-    ff100 = _static_modes(_stiff_support("rigid-flexible"), f_max=2000.0,
-                          stiffness_scale=100.0)["frequency"]
-    near100 = np.array([ff100[np.argmin(np.abs(ff100 - x))] for x in fr])
+    near100 = _in_plane(_static_modes(_stiff_support("rigid-flexible"), f_max=2000.0,
+                                      stiffness_scale=100.0))
     print(f"in-plane modes: rigid {fr}, rigid-flexible {near} (scale 1), {near100} (scale 100)")
-    assert np.all(np.abs(near100 / fr - 1) < 2e-4), (near100, fr)
+    assert np.all(np.abs(near100 / fr - 1) < 1e-4), (near100, fr)
     assert np.all(np.abs(near100 / fr - 1) < np.abs(near / fr - 1))
 
 
@@ -412,23 +443,17 @@ def _convergence(scales, rtol, atol, t_end):
 
 def test_stiffened_links_tend_to_rigid_model():
     """0.3 s at 40 km/h across the first support, rtol 1e-8 (at the default rtol 1e-6 the
-    rigid model's own integration error in the contact force is 0.011 N, as large as the
-    flexible-rigid difference; at 1e-8 it is 2.3e-4 N, measured against rtol 1e-10).
-    Measured max|F - F_rigid|: 4.8e-3 N at scale 1, 5e-4 N at scale 10. Expected ~1/scale
-    (compliance), down to the integration floor; asserted: a fall of at least 4x (10x
-    expected, less the floor) and scale 1 below 2 % of the contact force's std."""
-    (d1, d10), std = _convergence((1.0, 10.0), 1e-8, 1e-10, 0.3)
-    assert d10 < d1 / 4
-    assert d1 < 0.02 * std
-
-
-@pytest.mark.slow
-def test_stiffened_links_tend_to_rigid_model_to_scale_100():
-    """As above at rtol 1e-9 up to scale 100 (about 30 s): monotone, and at least 10x from
-    scale 1 to 100 (measured 4.8e-3, 5.1e-4, 2.6e-4 N: the last is at the integration floor)."""
-    d, _ = _convergence((1.0, 10.0, 100.0), 1e-9, 1e-11, 0.3)
-    assert d[0] > d[1] > d[2]
-    assert d[2] < d[0] / 10
+    rigid model's own integration error in the contact force, measured against rtol 1e-10,
+    was 0.011 N, of the order of the flexible-rigid difference). Measured max|F - F_rigid|:
+    2.6e-2, 2.7e-3, 5.5e-4 N at scales 1, 10, 100 (rtol 1e-9: 4.1e-4 N at 100, so the last
+    is near the integration floor). Expected ~1/scale (compliance) down to that floor;
+    asserted: monotone, at least 10x from scale 1 to 100 (47x measured), and scale 1 below
+    10 % of the contact force's std (link compliance ~2 % of the strip's, see above, on a
+    force variation of a few std)."""
+    (d1, d10, d100), std = _convergence((1.0, 10.0, 100.0), 1e-8, 1e-10, 0.3)
+    assert d1 > d10 > d100
+    assert d100 < d1 / 10
+    assert d1 < 0.1 * std
 
 
 # =============================================================================================
@@ -467,10 +492,12 @@ def test_cli_run_writes_results(tmp_path, model):
     t, sig, attrs = read_results(out / "results.nc")
     assert attrs["status"] == "ok" and f'model = "{model}"' in attrs["config"]
     assert t[-1] == pytest.approx(0.1, abs=1e-9)
-    assert sig["contact_force"][0] == pytest.approx(58.68, abs=1e-3)
-    assert "panto_head_ay" in sig
     s = json.loads((out / "summary.json").read_text())
     assert s["status"] == "ok"
+    # the start is the static state at x0, whose force differs from the 58.68 N span mean
+    # by the busbar's deflection under the pantograph's stiffness (a few N at most here)
+    assert abs(sig["contact_force"][0] - 58.68) < 5.0
+    assert "panto_head_ay" in sig
 
 
 def test_cli_bad_pantograph_model_names_the_key(tmp_path):
