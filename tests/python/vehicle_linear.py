@@ -209,6 +209,21 @@ class CarModel:
         poses = [self._pose(b, q, np.zeros(15)) for b in range(3)]
         return {t.name: self._tire(t, *poses[t.body])[2] for t in self.tires}
 
+    def suspension_loads(self, q):
+        """Vertical force of each bogie's air springs on the car body (world z), {bogie: N}."""
+        z = np.zeros(15)
+        poses = [self._pose(b, q, z) for b in range(3)]
+        out = {}
+        for bu in self.bushings:
+            if not bu.preload.any():
+                continue  # lateral damper, traction link
+            ri, Ai, _, _ = poses[bu.i]
+            rj, Aj, _, _ = poses[bu.j]
+            rel = Aj.T @ (ri + Ai @ bu.si - rj - Aj @ bu.sj)
+            Fi = Aj @ (bu.preload - bu.k * rel)
+            out[BODIES[bu.j]] = out.get(BODIES[bu.j], 0.0) + Fi[2]
+        return out
+
     def static_deflection(self, Q_ext, iterations=3):
         """Configuration q of the static equilibrium under extra generalized forces Q_ext (15)
         (Newton on the stiffness; the loads here are small, one step is nearly exact)."""
