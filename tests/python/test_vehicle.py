@@ -27,12 +27,15 @@ from pcsim import model as M
 from pcsim.analysis import busbar_matrices, linearized_modes
 from pcsim.config import load_config_dict
 from pcsim.config.schema import ConfigError
+from pcsim.tire import params as tire_params
 from pcsim.vehicle import G
 
 F_MAX = 15.0  # Hz: the car's modes (bogies up to ~8 Hz); the pantograph's are above
 
 
 def _cfg(**vehicle):
+    # 60 m of busbar: the strip (x0 = 5 m, 11.1 m/s) stays on it for the 4 s decay runs (a
+    # vehicle run fails when the strip reaches the busbar end; see the report of this test)
     d = {"load": {"kind": "vehicle", "speed_kmh": 40, "x0": 5.0},
          "busbar": {"n_spans": 6, "elements_per_span": 10},
          "simulation": {"t_end": 4.0},
@@ -261,6 +264,26 @@ def _compare(car, moving):
         fr, zr = ref["frequency"][i], ref["damping_ratio"][i]
         print(f"{'':12s} {label:18s} {f:10.4f} {z:7.4f} {fr:12.4f} {zr:7.4f} {(f - fr) / fr:+9.2e}")
     return md, ref, pairs
+
+
+def test_reference_model_sanity():
+    """The NumPy model itself: its design configuration is an equilibrium (the smoothing of
+    the tire law leaves < 1 N), and its undamped bounce of the car body is the closed-form
+    2-dof one (car body on 4 air springs, the bogies on 8 running tires; the guide and
+    stabilizing tires have no vertical stiffness at zero deflection rate)."""
+    veh = _cfg().to_dict()["vehicle"]
+    lin = VL.CarModel(veh, 0.0)
+    assert np.abs(lin.residual_force()).max() < 1.0
+    Mm, _, K = lin.matrices()
+    w2, V = np.linalg.eig(np.linalg.solve(Mm, K))
+    k = int(np.argmax(np.abs(V[1]) / np.linalg.norm(V, axis=0)))  # car body z
+    ks = 4 * veh["air_spring_k_vertical"]
+    kt = 8 * tire_params("running")["K_z"]
+    m_b = 2 * veh["bogie_mass"]
+    K2 = np.array([[ks, -ks], [-ks, ks + kt]])
+    M2 = np.diag([lin.m_car, m_b])
+    f2 = np.sqrt(np.linalg.eigvals(np.linalg.solve(M2, K2)).real.min()) / (2 * np.pi)
+    assert np.sqrt(w2[k].real) / (2 * np.pi) == pytest.approx(f2, rel=1e-6)
 
 
 # Tolerances. The NumPy model leaves out the pantograph (15 kg on a 5.5 t bogie, 0.3 % of

@@ -22,7 +22,9 @@ velocities v + w x r) with the linear element laws above, so that K = -dQ/dq and
 (central differences; the element laws are linear, the kinematics smooth) contain the
 geometric stiffness of the preloads (gravity on the air springs above the bogies, tire preloads
 turning with the bogie, the kinematic steering of a yawed tire at speed) besides the
-elastic J^T k J terms.
+elastic J^T k J terms. The traction link (x only) sits 1.1 m below the car body's centre of
+mass: it stiffens the car body's pitch (1.09 Hz without it, 1.28 Hz with it, at rest), so it is
+in, as a bushing like the others.
 """
 
 from __future__ import annotations
