@@ -193,6 +193,9 @@ def test_full_four_speed_study(tmp_path):
     assert len(rows) == 8 and all(r["status"] == "ok" and r["n_ok"] == "5" for r in rows)
     report = (out / "report.md").read_text()
     assert report.count("the rigid-flexible SD is") == 4
-    assert "Expected: the stand-in model" in report  # discrepancy_note from the config
+    assert "Table 1 (pantograph parameters) is missing" in report  # discrepancy_note
+    # the paper's finding 1: the mean contact force is the static one at every speed
+    for r in rows:
+        assert abs(float(r["mean"]) - 58.68) < 0.005 * 58.68, r
     for v in (20, 40, 60, 80):
         assert (out / "plots" / f"spectrum_v{v}.svg").exists()

@@ -426,10 +426,10 @@ def test_free_decay_at_speed(car, baseline, speed_modes, dof, u_offset, signal, 
 
 
 def test_car_lighter_than_its_bogies():
+    # refused when the configuration is validated, naming the key
     for car_mass, payload in ((10000.0, 0.0), (11000.0, 0.0)):
-        cfg = _cfg(car_mass=car_mass, payload=payload)
-        with pytest.raises(ValueError, match=r"vehicle\.car_mass"):
-            M.build_model(cfg)
+        with pytest.raises(ConfigError, match=r"vehicle\.car_mass: car mass \+ payload"):
+            _cfg(car_mass=car_mass, payload=payload)
 
 
 def test_unknown_vehicle_key():

@@ -39,13 +39,23 @@ def end_time(v: Values) -> float:
 
 def _check_end_time(v: Values) -> Errors:
     """With `simulation.t_end = 0` the load must start before the busbar end
-    (`load.x0` < busbar length), so that the derived end time is > 0."""
+    (`load.x0` < busbar length), so that the derived end time is > 0; a multibody
+    pantograph must not run past the busbar end."""
     if v["simulation.t_end"] == 0:
         length, x0 = busbar_length(v), v["load.x0"]
         if x0 >= length:
             yield ("simulation.t_end",
                    f"0 means 'until the load leaves the busbar', but load.x0 = {x0:g} m "
                    f"is not before the busbar end at {length:g} m; give t_end > 0")
+    elif v["load.kind"] in ("pantograph", "vehicle"):
+        length, x0, speed = busbar_length(v), v["load.x0"], v["load.speed"]
+        t_exit = (length - x0) / speed
+        if v["simulation.t_end"] > t_exit * (1 + 1e-12):
+            yield ("simulation.t_end",
+                   f"the strip leaves the busbar at t = {t_exit:.6g} s (load.x0 + speed t = "
+                   f"{length:g} m); the multibody pantograph has no end stop and its linkage "
+                   f"cannot run without the busbar: give t_end <= {t_exit:.6g} s, or 0 (until "
+                   f"the strip leaves)")
 
 
 def _check_output_interval(v: Values) -> Errors:
@@ -484,6 +494,15 @@ def _f(name, unit, default, doc, **kw):
     return Param(name, float, unit, default=default, doc=doc, **kw)
 
 
+def _check_vehicle(v: Values) -> Errors:
+    """The car body keeps a positive mass: car_mass + payload > two bogies."""
+    body = v["vehicle.car_mass"] + v["vehicle.payload"] - 2 * v["vehicle.bogie_mass"]
+    if body <= 0:
+        yield ("vehicle.car_mass", f"car mass + payload must exceed the two bogies "
+                                   f"(2 x {v['vehicle.bogie_mass']:g} kg), got "
+                                   f"{v['vehicle.car_mass']:g} + {v['vehicle.payload']:g} kg")
+
+
 VEHICLE = Section(
     "vehicle",
     "The straddle-monorail car (pcsim.vehicle): car body and two bogies (rigid, constant "
@@ -550,6 +569,7 @@ VEHICLE = Section(
            "(insulator bracket).", lt=0.0),
     ),
     active_when=("load.kind", "vehicle"),
+    checks=(_check_vehicle,),
 )
 
 
