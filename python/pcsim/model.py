@@ -221,6 +221,7 @@ def solver_options(cfg: Any) -> _core.SolverOptions:
     if o.initial_step == 0.0 and multibody:
         o.initial_step = 1e-5  # see solver.initial_step
     o.max_steps = s["max_steps"]
+    o.atol_multiplier = s["atol_multiplier"] or (1e-4 if multibody else 1e-6)  # see the key
     o.max_order = s["max_order"] or (2 if multibody else 5)  # see solver.max_order
     o.t0 = 0.0
     o.t_end = end_time(Values(v))  # t_end = 0: until the load leaves the busbar

@@ -116,6 +116,13 @@ SOLVER = Section(
             "Default: assumed small against busbar deflections of the order of mm. "
             "At least 1e-30: far below the double-precision resolution of any deflection, "
             "while smaller values make IDA's error weights 1 / atol overflow.")),
+        Param("atol_multiplier", float, "-", default=0.0, ge=0.0, doc=(
+            "Absolute tolerance of the constraint multipliers and contact forces in Newton's "
+            "convergence test (they are out of IDA's error test). 0 = automatic: 1e-6 for the "
+            "busbar with a moving force or the oscillator; 1e-4 for the multibody models, "
+            "whose index-2 iteration matrices have condition numbers of 1e17-1e20: with 1e-6 a "
+            "stiffened rigid-flexible pantograph failed Newton at t = 0 (measured), 1e-4 runs "
+            "every case.")),
         Param("max_step", float, "s", default=0.0, ge=0.0, doc=(
             "Largest internal step; 0 = unlimited (IDA's default).")),
         Param("initial_step", float, "s", default=0.0, ge=0.0, doc=(
