@@ -47,7 +47,10 @@ from pathlib import Path
 HERE = Path(__file__).resolve().parent
 REPO = HERE.parent
 CONFIG = REPO / "examples" / "oscillator_multispan.toml"
-CASES = ("rigid-flexible", "rigid", "oscillator")
+# "car+rigid-flexible": the whole coupled model of the study (issue 4's benchmark): the car
+# of examples/chongqing_line3.toml (Table 2 irregularity, seed 1) carrying the rigid-flexible
+# pantograph on the same busbar
+CASES = ("rigid-flexible", "rigid", "oscillator", "car+rigid-flexible")
 SPLIT = ("wall_residual", "wall_jacobian", "wall_linear_setup", "wall_linear_solve")
 
 
@@ -61,7 +64,10 @@ def make_config(case: str, length: float, t_end: float):
         raise SystemExit(f"length {length} m is not a whole number of {span} m spans")
     over = {"busbar.n_spans": n_spans, "busbar.probes": [], "simulation.t_end": float(t_end),
             "load.speed_kmh": 80.0}
-    if case != "oscillator":
+    if case == "car+rigid-flexible":
+        over.update({"load.kind": "vehicle", "pantograph.model": "rigid-flexible",
+                     "track.seed": 1})
+    elif case != "oscillator":
         over.update({"load.kind": "pantograph", "pantograph.model": case})
     return base.with_overrides(over)
 
