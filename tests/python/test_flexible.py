@@ -227,3 +227,40 @@ def test_mode_table_and_bad_input():
     j.name, j.i, j.j = "bad", _core.Marker(ib, node=99), _core.Marker(_core.GROUND)
     with pytest.raises(ValueError, match="node 99"):
         mbs.add_joint(j)
+
+
+def test_spinning_beam_centrifugal_stretch_against_code_aster_benchmark():
+    """Published benchmark: a beam spinning about an axis through one end stretches under its
+    centrifugal load; code_aster's validation manual V3.04.105 gives the reference solution
+    with the elongation kept in the load, U_x(x) = sin(a x) / (a cos(a L)) - x,
+    a = omega sqrt(rho / E) (its V3.04.104 neglects the elongation: U = rho w^2 (x L^2 -
+    x^3 / 3) / 2E). Here a free beam of length 2 L' spins about its centre, which by symmetry
+    is the benchmark's beam of length L' clamped on the axis; a soft material makes the
+    elongation term visible (a L' = 0.27). The beam is stiff in bending and torsion (section
+    values of a test), so its six lowest free modes are axial; modal damping lets the axial
+    vibration die out; the spin slows as the beam stretches (angular momentum is conserved),
+    so the final spin rate enters the reference."""
+    E, rho, L, A = 1e7, 7850.0, 1.0, 1e-4
+    sec = flexible.BeamSection(E=E, G=E / 2.6, rho=rho, A=A, Iy=2e-4, Iz=2e-4, J=4e-2)
+    link = flexible.beam_link(L, sec, n_elements=40, n_modes=6, kind="free", damping_ratio=0.5)
+    model = _core.Model()
+    mbs = model.add_multibody("mb")
+    b = _core.BodyParams()
+    b.name, b.flex, b.w0 = "beam", link.flexible_data(), [0.0, 0.0, 20.0]
+    ib = mbs.add_body(b)
+    for n in (0, link.n_nodes - 1):
+        mbs.add_sensor(_core.SensorParams(f"n{n}", _core.Marker(ib, node=n)))
+    model.finalize()
+    o = _opts(t_end=1.5, rtol=1e-8, atol=1e-10, dt=0.01, static=False, store=True)
+    r = _core.Integrator(model, o).run()
+    assert r.status == "ok", r.message
+    out = dict(zip(r.output_names, r.outputs.T))
+    ends = [np.array([out[f"mb_n{n}_{k}"][-1] for k in "xyz"]) for n in (0, link.n_nodes - 1)]
+    stretch = np.linalg.norm(ends[1] - ends[0]) / 2 - L / 2
+    w = r.states[-1][mbs.u_index(ib) + 5]
+    assert 18.0 < w < 19.5  # slowed from 20 rad/s
+    a, half = w * np.sqrt(rho / E), L / 2
+    reference = np.sin(a * half) / (a * np.cos(a * half)) - half
+    linear_load = rho * w**2 * half**3 / (3 * E)
+    assert abs(stretch - reference) < 2e-3 * reference, (stretch, reference)
+    assert abs(linear_load - reference) > 2e-2 * reference  # the benchmark discriminates
