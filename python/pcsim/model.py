@@ -121,13 +121,23 @@ def track_profiles(v: Mapping[str, Mapping[str, Any]], x_car0: float, travel: fl
     from . import irregularity as irr
 
     t = v["track"]
-    if t["spectrum"] == "none" or t["scale"] == 0.0:
+    deterministic = t["span_sag"] != 0 or t["span_lateral"] != 0 or t["joint_step"] != 0
+    if (t["spectrum"] == "none" or t["scale"] == 0.0) and not deterministic:
         return None
     surfaces = ("running", "guiding", "stabilizing")
     if t["spectrum"] == "table2":
         spectra = {s: irr.table2_spectrum(s, alpha_unit=t["alpha_unit"]) for s in surfaces}
-    else:
+    else:  # 'none' with deterministic parts only: a random part scaled to zero below
         spectra = {s: irr.iso8608_spectrum(t["iso_class"]) for s in surfaces}
+    scale = 0.0 if t["spectrum"] == "none" else t["scale"]
+    span = t["beam_span"]
+    # deterministic parts on top of the random ones (span_deflection is a sag: -amp sin)
+    extra = {
+        "running": lambda x: (irr.span_deflection(x, t["span_sag"], spacing=span)
+                              + irr.joint_irregularity(x, step=t["joint_step"], spacing=span)),
+        "guiding": lambda x: irr.span_deflection(x, t["span_lateral"], spacing=span),
+        "stabilizing": lambda x: irr.span_deflection(x, t["span_lateral"], spacing=span),
+    }
     veh = v["vehicle"]
     tires = irr.monorail_tires(veh["bogie_distance"], veh["running_axle_distance"],
                                veh["guide_axle_distance"])
@@ -136,10 +146,11 @@ def track_profiles(v: Mapping[str, Mapping[str, Any]], x_car0: float, travel: fl
     track = irr.generate_track(spectra, tires, travel=travel, dx=t["dx"], n_min=t["n_min"],
                                n_max=t["n_max"], seed=t["seed"], s0=x_car0, method=t["method"],
                                width_psd_ratio=t["width_psd_ratio"])
-    if t["scale"] != 1.0:
-        return {k: irr.SampledProfile(p.x0, p.dx, p.values * t["scale"], p.name)
-                for k, p in track.profiles.items()}
-    return dict(track.profiles)
+    out = {}
+    for (surface, side), p in track.profiles.items():
+        values = p.values * scale + np.asarray(extra[surface](p.x), dtype=float)
+        out[(surface, side)] = irr.SampledProfile(p.x0, p.dx, values, p.name)
+    return out
 
 
 def _add_vehicle(model: _core.Model, beam: Any, v: Mapping[str, Mapping[str, Any]],

@@ -37,3 +37,23 @@ def test_core_interpolates_profiles_like_the_python_reference():
         h, dh = float(prof.evaluate(x)), float(prof.evaluate(x, derivative=1))
         expected = r - (0.45 - h) / np.sqrt(1 + dh * dh)
         assert abs(delta - expected) < 1e-12, (x, delta, expected)
+
+
+def test_deterministic_track_parts_reach_the_profiles():
+    """[track] span_sag / span_lateral / joint_step: the profiles the car's tires read are the
+    pcsim.irregularity functions of the world x (random part off)."""
+    from pcsim.config import load_config_dict
+    from pcsim.model import track_profiles
+
+    cfg = load_config_dict({"load": {"kind": "vehicle", "speed_kmh": 40, "x0": 5.0},
+                            "busbar": {"n_spans": 4},
+                            "track": {"spectrum": "none", "span_sag": 0.003,
+                                      "span_lateral": 0.002, "joint_step": 0.001}})
+    prof = track_profiles(cfg.to_dict(), x_car0=-3.0, travel=40.0)
+    run, guide = prof[("running", "left")], prof[("guiding", "right")]
+    x = run.x
+    expected = irr.span_deflection(x, 0.003, spacing=22.0) + irr.joint_irregularity(
+        x, step=0.001, spacing=22.0)
+    assert np.array_equal(run.values, expected)
+    assert np.array_equal(guide.values, irr.span_deflection(guide.x, 0.002, spacing=22.0))
+    assert run.values.min() < -0.002  # a sag

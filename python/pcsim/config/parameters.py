@@ -610,7 +610,18 @@ TRACK = Section(
         _f("width_psd_ratio", "-", 0.1, "Spectrum of the left-right difference over the "
            "alignment's. Default: pcsim.irregularity.DEFAULT_WIDTH_PSD_RATIO (assumed; faces "
            "correlated at 0.95).", ge=0.0),
-        _f("scale", "-", 1.0, "Factor on every profile (0 switches the irregularity off).", ge=0.0),
+        _f("scale", "-", 1.0, "Factor on every random profile (0 switches the random "
+           "irregularity off).", ge=0.0),
+        _f("beam_span", "m", 22.0, "Track-beam span length for the deterministic parts "
+           "below. Default: model notes 1, simply supported spans of about 20-22 m.", gt=0.0),
+        _f("span_sag", "m", 0.0, "Amplitude of a half-sine sag of the running surface in "
+           "every beam span (creep and dead-load deflection; pcsim.irregularity."
+           "span_deflection). Default 0: off.", ge=0.0),
+        _f("span_lateral", "m", 0.0, "Amplitude of a half-sine lateral bow of the beam "
+           "(guiding and stabilizing faces together) in every span. Default 0: off."),
+        _f("joint_step", "m", 0.0, "Height step of the running surface at each beam joint "
+           "(alternating +-step/2, C1 cosine ramps 0.5 m long; pcsim.irregularity."
+           "joint_irregularity). Default 0: off."),
     ),
     active_when=("load.kind", "vehicle"),
 )
