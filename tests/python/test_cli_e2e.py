@@ -86,12 +86,21 @@ def test_ctrl_c_stops_cleanly_and_keeps_results(tmp_path):
     import time
 
     p = subprocess.Popen([sys.executable, "-m", "pcsim", "run", EXAMPLE, "--out", str(tmp_path),
-                          "--quiet", "--set", "busbar.n_spans=60", "--set", "busbar.probes=[]"],
+                          "--progress", "--set", "busbar.n_spans=60", "--set", "busbar.probes=[]"],
                          stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    time.sleep(4.0)  # import, assembly and a part of the 27 s run
+    # interrupt once the solve is under way (the progress bar has drawn), not after a fixed
+    # sleep, which on a loaded machine may land before the solve or after the end
+    seen, t_wait = "", time.monotonic()
+    while "%" not in seen and time.monotonic() - t_wait < 120:
+        ch = p.stderr.read(1)
+        if not ch:
+            break
+        seen += ch
+    assert "%" in seen, seen
+    time.sleep(0.5)
     p.send_signal(signal.SIGINT)
     out, err = p.communicate(timeout=120)
-    assert p.returncode == 130, err
+    assert p.returncode == 130, seen + err
     s = json.loads((tmp_path / "summary.json").read_text())
     assert s["status"] == "interrupted" and "Ctrl-C" in s["message"]
     t, sig, attrs = read_results(tmp_path / "results.nc")
