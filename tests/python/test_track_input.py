@@ -57,3 +57,25 @@ def test_deterministic_track_parts_reach_the_profiles():
     assert np.array_equal(run.values, expected)
     assert np.array_equal(guide.values, irr.span_deflection(guide.x, 0.002, spacing=22.0))
     assert run.values.min() < -0.002  # a sag
+
+
+def test_seeded_coupled_run_is_bit_identical_across_processes(tmp_path):
+    """Determinism with random inputs: the car on a seeded Table 2 irregularity gives the same
+    contact force bit for bit in this process and in another one; another seed differs."""
+    import subprocess
+    import sys
+
+    from pcsim import simulate
+
+    base = {"load": {"kind": "vehicle", "speed_kmh": 60, "x0": 5.0}, "busbar": {"n_spans": 3},
+            "simulation": {"t_end": 0.4}, "track": {"seed": 3}}
+    f1 = simulate(base).signals["contact_force"]
+    code = ("import sys, numpy as np; from pcsim import simulate; "
+            f"np.save(sys.argv[1], simulate({base!r}).signals['contact_force'])")
+    out = tmp_path / "f.npy"
+    p = subprocess.run([sys.executable, "-c", code, str(out)], capture_output=True, text=True,
+                       timeout=300)
+    assert p.returncode == 0, p.stderr
+    assert np.array_equal(np.load(out), f1)
+    other = simulate({**base, "track": {"seed": 4}}).signals["contact_force"]
+    assert not np.array_equal(other, f1)
