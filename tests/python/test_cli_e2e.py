@@ -87,7 +87,11 @@ def test_ctrl_c_stops_cleanly_and_keeps_results(tmp_path):
 
     p = subprocess.Popen([sys.executable, "-m", "pcsim", "run", EXAMPLE, "--out", str(tmp_path),
                           "--progress", "--set", "busbar.n_spans=60", "--set", "busbar.probes=[]"],
-                         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+                         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                         # a test suite started in the background inherits SIGINT ignored,
+                         # and Python then installs no KeyboardInterrupt handler: give the
+                         # child the default disposition a terminal user has
+                         preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
     # interrupt once the solve is under way (the progress bar has drawn), not after a fixed
     # sleep, which on a loaded machine may land before the solve or after the end
     seen, t_wait = "", time.monotonic()
