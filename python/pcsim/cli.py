@@ -1,5 +1,6 @@
 """Command-line interface: ``pcsim run CONFIG --out DIR``, ``pcsim check CONFIG``,
-``pcsim modes CONFIG`` and ``pcsim study STUDY --out DIR``.
+``pcsim modes CONFIG``, ``pcsim study STUDY --out DIR``, ``pcsim sweep SWEEP --out DIR``
+and ``pcsim sweep-plot DIR --x PARAM --y METRIC``.
 
 Exit codes of ``run``: 0 ok, 1 simulation failed (output files are still
 written), 2 invalid configuration or usage (also a configuration whose memory
@@ -350,6 +351,76 @@ def _cmd_study(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
+def _cmd_sweep(args: argparse.Namespace) -> int:
+    from pcsim.sweep import load_sweep, run_sweep
+
+    try:
+        sweep = load_sweep(args.config, overrides=dict(args.set))
+    except ConfigError as exc:
+        _report_config_error(exc)
+        return EXIT_USAGE
+    if args.workers is not None and args.workers < 1:
+        print(f"pcsim: --workers: must be >= 1, got {args.workers}", file=sys.stderr)
+        return EXIT_USAGE
+    if args.scheduler is not None:
+        try:
+            import distributed  # noqa: F401
+        except ImportError:
+            print("pcsim: --scheduler needs Dask distributed: "
+                  "pip install 'dask[distributed]' (or pcsim[sweep])", file=sys.stderr)
+            return EXIT_USAGE
+    try:
+        os.makedirs(args.out, exist_ok=True)
+    except OSError as exc:
+        print(f"pcsim: cannot create output directory {args.out!r}: {exc}", file=sys.stderr)
+        return EXIT_USAGE
+    bar = ProgressBar(enabled=not args.quiet and (args.progress or sys.stderr.isatty()))
+    try:
+        out = run_sweep(sweep, args.out, workers=args.workers, scheduler=args.scheduler,
+                        progress=lambda frac, text: bar.update(0.0, frac, text))
+    except KeyboardInterrupt:
+        bar.close()
+        print("pcsim: sweep interrupted; finished cases are kept, the same command runs "
+              "the rest", file=sys.stderr)
+        return EXIT_INTERRUPTED
+    except OSError as exc:  # e.g. the scheduler cannot be reached
+        bar.close()
+        print(f"pcsim: {exc}", file=sys.stderr)
+        return EXIT_FAILED
+    bar.close()
+    catalog = os.path.join(args.out, "catalog.csv")
+    if not args.quiet:
+        print(f"pcsim: {len(sweep.cases)} case(s), {out['n_done_before']} already done, "
+              f"{out['n_run']} run in {out['wall_s']:.1f} s; wrote {catalog}", file=sys.stderr)
+    code = EXIT_OK
+    for what, ids in (("failed", out["failed"]), ("invalid", out["invalid"]),
+                      ("not finished", out["missing"])):
+        if ids:
+            shown = ", ".join(ids[:10]) + (f" and {len(ids) - 10} more" if len(ids) > 10 else "")
+            print(f"pcsim: {what} case(s): {shown} (see {catalog})", file=sys.stderr)
+            code = EXIT_FAILED
+    if out["missing"]:
+        print("pcsim: re-run the same command to run the cases not finished", file=sys.stderr)
+    return code
+
+
+def _cmd_sweep_plot(args: argparse.Namespace) -> int:
+    from pcsim.sweep import plot_sweep
+
+    if not os.path.exists(os.path.join(args.dir, "catalog.csv")):
+        print(f"pcsim: {args.dir}: no catalog.csv (run `pcsim sweep ... --out {args.dir}`)",
+              file=sys.stderr)
+        return EXIT_USAGE
+    try:
+        res = plot_sweep(args.dir, args.x, args.y, where=dict(args.where), path=args.output,
+                         band=args.band)
+    except ValueError as exc:
+        print(f"pcsim: {exc}", file=sys.stderr)
+        return EXIT_USAGE
+    print(res["path"])
+    return EXIT_OK
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="pcsim", description="Pantograph - rigid catenary (busbar) simulator.")
@@ -404,6 +475,43 @@ def build_parser() -> argparse.ArgumentParser:
     study.add_argument("--progress", action="store_true",
                        help="show the progress bar even when stderr is not a terminal")
     study.set_defaults(func=_cmd_study)
+
+    sweep = commands.add_parser(
+        "sweep", help="run a parameter sweep (locally or on a Dask scheduler) into a catalog",
+        description="Run the cases of a sweep file that OUT does not hold yet (each like "
+                    "`pcsim run` into OUT/cases/ID/), on local processes or, with "
+                    "--scheduler, on a running Dask distributed scheduler (shared file "
+                    "system), and write OUT/catalog.csv (every case's parameters, status and "
+                    "metrics) as cases finish. Re-running the same command runs only the "
+                    "missing cases. Exit codes: 0 ok, 1 a case failed or is not finished, "
+                    "2 bad configuration, 130 interrupted.")
+    add_config_args(sweep)
+    sweep.add_argument("--out", "-o", metavar="DIR", required=True, help="output directory")
+    sweep.add_argument("--workers", "-j", type=int, metavar="N",
+                       help="local processes (default: sweep.workers; not used with --scheduler)")
+    sweep.add_argument("--scheduler", metavar="ADDRESS",
+                       help="Dask distributed scheduler, e.g. tcp://10.0.0.5:8786")
+    sweep.add_argument("--quiet", "-q", action="store_true",
+                       help="no progress bar or final message (errors are still shown)")
+    sweep.add_argument("--progress", action="store_true",
+                       help="show the progress bar even when stderr is not a terminal")
+    sweep.set_defaults(func=_cmd_sweep)
+
+    splot = commands.add_parser(
+        "sweep-plot", help="plot a metric against a swept parameter (seed spread as a band)",
+        description="Plot METRIC against PARAM over the finished cases of a sweep in DIR: the "
+                    "mean over the seeds, a band of their spread, one line per combination of "
+                    "the other swept parameters. Prints the written file.")
+    splot.add_argument("dir", metavar="DIR", help="the sweep's output directory")
+    splot.add_argument("--x", required=True, metavar="PARAM", help="swept key, e.g. load.speed_kmh")
+    splot.add_argument("--y", required=True, metavar="METRIC", help="catalog metric, e.g. std")
+    splot.add_argument("--where", metavar="KEY=VALUE", action="append", default=[],
+                       type=_override_arg, help="only cases with this value (repeatable)")
+    splot.add_argument("--band", choices=("sd", "range"), default="sd",
+                       help="seed band: mean +- 1 SD (default) or min to max")
+    splot.add_argument("--output", "-o", metavar="FILE",
+                       help="image file (.png or .svg; default DIR/plots/METRIC_vs_PARAM.png)")
+    splot.set_defaults(func=_cmd_sweep_plot)
 
     modes = commands.add_parser(
         "modes", help="natural frequencies of the configured busbar on its supports",
