@@ -15,6 +15,7 @@ import os
 from .parameters import SCHEMA
 from .schema import Param, Schema, Section
 from .study import STUDY_SCHEMA
+from .sweep import SWEEP_SCHEMA
 from .toml_writer import format_toml_value
 
 __all__ = ["config_reference_markdown", "write_config_reference"]
@@ -105,9 +106,25 @@ See `examples/four_speeds.toml`.
 """
 
 
+_SWEEP_INTRO = """\
+# Sweep configuration (`pcsim sweep`)
+
+A sweep file holds a `[sweep]` table (below), the axes in `[sweep.axes]` (dotted case-config
+keys, each a list of values or a range: `"load.speed_kmh" = {start = 40, stop = 80, step = 10}`,
+`"pantograph.head_mass" = {start = 2.0, stop = 3.0, num = 5}`, `"busbar.span_length" =
+[8.0, 10.0, 12.0]`, or nested tables such as `[sweep.axes.pantograph]`), or, with
+`mode = "list"`, explicit `[[sweep.case]]` tables of dotted-key overrides, and the base case
+config: `sweep.base` (a case file) and/or case sections inline. Every axis value is checked
+against its parameter's type and bounds before anything runs; a combination that fails the
+case-config checks is an `invalid` case in the catalog. The evaluation keys are those of
+`[study]`. See `examples/sweep_speed_headmass.toml`.
+"""
+
+
 def config_reference_markdown(schema: Schema = SCHEMA,
-                              study_schema: Schema | None = STUDY_SCHEMA) -> str:
-    """The complete configuration reference as Markdown text (case and study configs)."""
+                              study_schema: Schema | None = STUDY_SCHEMA,
+                              sweep_schema: Schema | None = SWEEP_SCHEMA) -> str:
+    """The complete configuration reference as Markdown text (case, study and sweep configs)."""
     lines = [
         "# Configuration reference",
         "",
@@ -122,6 +139,10 @@ def config_reference_markdown(schema: Schema = SCHEMA,
     if study_schema is not None:
         lines += [_STUDY_INTRO]
         for section in study_schema.sections:
+            lines += _section_markdown(section)
+    if sweep_schema is not None:
+        lines += [_SWEEP_INTRO]
+        for section in sweep_schema.sections:
             lines += _section_markdown(section)
     return "\n".join(lines).rstrip("\n") + "\n"
 

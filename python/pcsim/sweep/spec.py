@@ -275,14 +275,9 @@ def load_sweep(path: str | os.PathLike, overrides: Mapping[str, Any] | None = No
         if not axes and not errors:
             errors.append(("sweep.axes", "required: at least one axis "
                                          "(\"section.key\" = [values] or {start, stop, step})"))
-        if mode == "zip" and axes:
-            lengths = {k: len(v) for k, v in axes.items()}
-            first = next(iter(axes))
-            for k, n in lengths.items():
-                if n != lengths[first]:
-                    errors.append((f"sweep.axes.{k}", f"sweep.mode = 'zip' needs axes of one "
-                                                      f"length: {n} values, {first} has "
-                                                      f"{lengths[first]}"))
+        if mode == "zip" and len({len(v) for v in axes.values()}) > 1:
+            errors.append(("sweep.axes", "sweep.mode = 'zip' needs axes of one length, got "
+                           + ", ".join(f"{k}: {len(v)}" for k, v in axes.items())))
     if errors:
         raise ConfigError(errors, source)
     if mode == "product":
