@@ -15,8 +15,8 @@ deps:
 	$(PY) -c "import venv" >/dev/null 2>&1 || missing="$$missing python3-venv"; \
 	if [ -n "$$missing" ]; then echo "apt-get install$$missing"; \
 	  $(SUDO) apt-get update -qq && DEBIAN_FRONTEND=noninteractive $(SUDO) apt-get install -y -qq $$missing; fi
-	@$(PY) -c "import scikit_build_core, pybind11, numpy, scipy, pytest, hypothesis, matplotlib" 2>/dev/null || \
-	  $(PY) -m pip install -q "scikit-build-core>=0.9" "pybind11>=2.11" numpy scipy pytest hypothesis matplotlib
+	@$(PY) -c "import scikit_build_core, pybind11, numpy, scipy, pytest, hypothesis, matplotlib, distributed" 2>/dev/null || \
+	  $(PY) -m pip install -q "scikit-build-core>=0.9" "pybind11>=2.11" numpy scipy pytest hypothesis matplotlib "dask[distributed]>=2023.1"
 
 # Plain CMake route: core library, ctest executables, and the extension next to a copy of the
 # Python sources in $(BUILD)/python (PYTHONPATH=$(BUILD)/python python -c "import pcsim").
@@ -67,6 +67,7 @@ demo: install
 bench: install
 	$(PY) benchmarks/bench_busbar.py
 	$(PY) benchmarks/bench_study.py
+	$(PY) benchmarks/bench_sweep.py
 
 docs: install
 	$(PY) -m pcsim.config.docs docs/config.md
