@@ -283,8 +283,11 @@ def test_changed_base_makes_cases_stale_and_reruns_them(reference, tmp_path):
         "[60, 80.0]", "[60]")
     p = pcsim("sweep", write(tmp_path, one), "--out", out)
     assert p.returncode == 0, p.stderr
-    p = pcsim("sweep", write(tmp_path, one.replace("t_end = 0.3", "t_end = 0.25")),
-              "--out", out)
+    one = one.replace("t_end = 0.3", "t_end = 0.25")
+    p = pcsim("sweep", write(tmp_path, one), "--out", out)
+    assert p.returncode == 0 and "0 already done, 2 run" in p.stderr, p.stderr
+    # another evaluation (sweep.* key) also makes the cases stale
+    p = pcsim("sweep", write(tmp_path, one), "--out", out, "--set", "sweep.window_start_s=0.1")
     assert p.returncode == 0 and "0 already done, 2 run" in p.stderr, p.stderr
 
 

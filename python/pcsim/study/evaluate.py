@@ -39,21 +39,24 @@ def evaluation_window(t: np.ndarray, params: dict) -> tuple[float, float]:
     return params["window_start_s"], min(t1, float(t[-1]))
 
 
-def spectrum_of(t: np.ndarray, signals: dict, params: dict):
-    """The amplitude spectrum of ``study.spectrum_signal`` over the evaluation window."""
+def spectrum_of(t: np.ndarray, signals: dict, params: dict, section: str = "study"):
+    """The amplitude spectrum of ``study.spectrum_signal`` over the evaluation window
+    (``section``: the config section the keys come from, for messages)."""
     name = params["spectrum_signal"]
     if name not in signals:
-        raise KeyError(f"study.spectrum_signal: signal {name!r} not in the results "
+        raise KeyError(f"{section}.spectrum_signal: signal {name!r} not in the results "
                        f"(available: {', '.join(sorted(signals))})")
     return amplitude_spectrum(t, signals[name], window=evaluation_window(t, params),
                               detrend=params["spectrum_detrend"], taper=params["spectrum_taper"])
 
 
-def case_metrics(t: np.ndarray, signals: dict, params: dict) -> dict[str, Any]:
-    """Contact-force statistics, main spectral peaks and the low/mid band peaks of a run."""
+def case_metrics(t: np.ndarray, signals: dict, params: dict,
+                 section: str = "study") -> dict[str, Any]:
+    """Contact-force statistics, main spectral peaks and the low/mid band peaks of a run
+    (``section``: where the evaluation keys come from, "study" or "sweep", for messages)."""
     name = params["force_signal"]
     if name not in signals:
-        raise KeyError(f"study.force_signal: signal {name!r} not in the results "
+        raise KeyError(f"{section}.force_signal: signal {name!r} not in the results "
                        f"(available: {', '.join(sorted(signals))})")
     window = evaluation_window(t, params)
     stats = contact_force_statistics(t, signals[name], window=window,
@@ -61,7 +64,7 @@ def case_metrics(t: np.ndarray, signals: dict, params: dict) -> dict[str, Any]:
                                      threshold=params["loss_threshold_N"])
     out: dict[str, Any] = {k: stats[k] for k in STAT_KEYS}
     out["window"] = list(window)
-    spec = spectrum_of(t, signals, params)
+    spec = spectrum_of(t, signals, params, section)
     prom = params["peak_prominence"]
     out["peaks"] = [[p.frequency, p.value] for p in
                     find_spectral_peaks(spec, fmax=params["spectrum_fmax_hz"], prominence=prom,

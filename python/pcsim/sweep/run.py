@@ -147,8 +147,8 @@ def run_sweep(sweep: Sweep | str, out: str, *, workers: int | None = None,
 
     Local processes (``workers``, default ``sweep.workers``), or with ``scheduler`` (an
     address such as ``tcp://10.0.0.5:8786``) one task per case on that Dask scheduler.
-    A case is done when ``out/cases/<id>/summary.json`` records its configuration; done
-    cases are never run again.  ``out/catalog.csv`` (every case: parameters, status,
+    A case is done when ``out/cases/<id>/summary.json`` records its configuration and
+    evaluation keys; done cases are never run again (others are run, over older files).  ``out/catalog.csv`` (every case: parameters, status,
     metrics) is rewritten atomically as cases finish.  ``progress(fraction, text)``.
     Returns ``{"rows", "n_run", "n_done_before", "wall_s", "failed", "missing",
     "invalid"}``.  KeyboardInterrupt: pending cases are cancelled, finished ones kept,
@@ -164,7 +164,8 @@ def run_sweep(sweep: Sweep | str, out: str, *, workers: int | None = None,
     notes: dict[str, str] = {}
     for c in sweep.cases:
         if c.config is not None:
-            summaries[c.id] = case_done(os.path.join(out, "cases", c.id), c.config)
+            summaries[c.id] = case_done(os.path.join(out, "cases", c.id), c.config,
+                                       sweep.eval_params)
     todo = [c for c in sweep.cases if c.config is not None and summaries[c.id] is None]
     n_before = sum(s is not None for s in summaries.values())
     by_id = {c.id: c for c in sweep.cases}

@@ -10,6 +10,7 @@ that last file marks the case done, so a case killed at any point is simply not 
 
 from __future__ import annotations
 
+import json
 import math
 import os
 import time
@@ -27,7 +28,7 @@ def _metrics(case_dir: str, params: dict) -> tuple[dict, str]:
 
     try:
         t, signals, _ = read_case(os.path.join(case_dir, RESULTS))
-        m = case_metrics(t, signals, params)
+        m = case_metrics(t, signals, params, "sweep")
     except (OSError, ValueError, KeyError) as exc:
         return {}, f"evaluation failed: {exc}"
     m.pop("spectrum", None)
@@ -46,7 +47,7 @@ def run_case(spec: dict[str, Any]) -> dict[str, Any]:
     started = time.perf_counter()
     out = spec["out_dir"]
     record = {"id": spec["id"], "index": spec["index"], "overrides": spec["overrides"],
-              "config": spec["values"], "metrics": {}, "host": os.uname().nodename,
+              "config": spec["values"], "params": spec["params"], "metrics": {}, "host": os.uname().nodename,
               "pid": os.getpid()}
     from pcsim.io import read_summary, write_summary
 
@@ -81,9 +82,9 @@ def run_case(spec: dict[str, Any]) -> dict[str, Any]:
     return read_summary(path)  # exactly what a later run reads back
 
 
-def case_done(case_dir: str, config) -> dict[str, Any] | None:
-    """The summary of a finished case run with ``config`` (a Config), else None (not run,
-    half-run, interrupted, or run with another configuration)."""
+def case_done(case_dir: str, config, params: dict) -> dict[str, Any] | None:
+    """The summary of a finished case run with ``config`` (a Config) and evaluated with
+    ``params``, else None (not run, half-run, interrupted, or run or evaluated otherwise)."""
     from pcsim.config import ConfigError, load_config_dict
     from pcsim.io import read_summary
 
@@ -96,6 +97,8 @@ def case_done(case_dir: str, config) -> dict[str, Any] | None:
         if summary.get("status") not in DONE_STATUSES:
             return None
         if load_config_dict(rec["config"]) != config:
+            return None
+        if json.loads(json.dumps(params)) != rec["params"]:
             return None
     except (OSError, ValueError, KeyError, TypeError, ConfigError):
         return None
