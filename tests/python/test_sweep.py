@@ -175,8 +175,9 @@ def test_local_sweep_catalog(reference):
         assert s["sweep"]["config"]["busbar"]["span_length"] == float(r["busbar.span_length"])
     info = json.loads((out / "sweep.json").read_text())
     assert info["state"] == "finished" and info["n_run"] == 20
-    # the same command again runs nothing
-    p = pcsim("sweep", reference[0], "--out", out)
+    # the same command again runs nothing (other workers or a description do not matter)
+    p = pcsim("sweep", reference[0], "--out", out, "--set", "sweep.workers=1",
+              "--set", "sweep.description=again")
     assert p.returncode == 0 and "20 already done, 0 run" in p.stderr, p.stderr
 
 

@@ -48,8 +48,11 @@ class Sweep:
 
     @property
     def eval_params(self) -> dict[str, Any]:
-        """The evaluation keys, in the form :func:`pcsim.study.evaluate.case_metrics` takes."""
-        return dict(self.params)
+        """The evaluation keys (those of [study]), as :func:`pcsim.study.evaluate.case_metrics`
+        takes them; with the case config, they decide whether a finished case is current."""
+        from pcsim.config.study import EVALUATION_PARAMS
+
+        return {p.name: self.params[p.name] for p in EVALUATION_PARAMS}
 
 
 def case_hash(overrides: Mapping[str, Any]) -> str:
