@@ -239,9 +239,10 @@ def beam_link(length, section: BeamSection, n_elements=10, n_modes=4, kind="crai
         bd = np.array([6 * b + k for b in bnodes for k in range(6)])
         idof = np.setdiff1d(np.arange(ndof), bd)
         nfi = n_modes if n_fixed_interface is None else int(n_fixed_interface)
+        nfi = min(nfi, len(idof))  # a link meshed with boundary nodes only has none
         Kii, Kib = K[np.ix_(idof, idof)], K[np.ix_(idof, bd)]
         Mii = M[np.ix_(idof, idof)]
-        psi = -linalg.solve(Kii, Kib, assume_a="sym")
+        psi = -linalg.solve(Kii, Kib, assume_a="sym") if len(idof) else np.zeros((0, len(bd)))
         basis = np.zeros((ndof, len(bd) + nfi))
         basis[bd, np.arange(len(bd))] = 1.0
         basis[np.ix_(idof, np.arange(len(bd)))] = psi

@@ -334,7 +334,16 @@ def simulate(cfg: Any, progress: Callable[[float, float], Any] | None = None,
     calib = None
     opts = options if options is not None else solver_options(cfg)
     if v["load"]["kind"] in ("pantograph", "vehicle"):
-        calib = calibrate_preload(cfg)
+        try:
+            calib = calibrate_preload(cfg)
+        except RuntimeError as exc:  # no static equilibrium: a failed run with the reason
+            hint = ("check the pantograph geometry (pantograph.knee, head_pivot, rod_base: a "
+                    "linkage at a dead point has no equilibrium), pantograph.static_contact_force, "
+                    "the supports of the car (vehicle.*) and the track roughness (track.*)")
+            return SimulationResult(time=np.zeros(0), signals={}, units={}, descriptions={},
+                                    stats={}, status="failed",
+                                    message=f"at t = 0 s: {exc}; {hint}",
+                                    wall_time=_time.perf_counter() - t0)
         model = build_model(cfg, preload=calib["preload"])
         if v["load"]["kind"] == "vehicle":
             # start from the static equilibrium at rest, every body then moving at the speed

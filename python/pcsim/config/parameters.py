@@ -583,6 +583,16 @@ VEHICLE = Section(
 # ---------------------------------------------------------------------------
 # [track]
 
+def _check_track(v: Values) -> Errors:
+    """The generated band must be non-empty and resolved by the sampling step."""
+    lo, hi, dx = v["track.n_min"], v["track.n_max"], v["track.dx"]
+    if lo >= hi:
+        yield ("track.n_min", f"must be below track.n_max ({hi:g} cycles/m), got {lo:g}")
+    elif dx >= 1 / (2 * hi):
+        yield ("track.dx", f"must be below 1 / (2 track.n_max) = {1 / (2 * hi):g} m "
+                           f"(Nyquist), got {dx:g}")
+
+
 TRACK = Section(
     "track",
     "Track-beam irregularity (pcsim.irregularity): one random profile per surface (running, "
@@ -624,6 +634,7 @@ TRACK = Section(
            "joint_irregularity). Default 0: off."),
     ),
     active_when=("load.kind", "vehicle"),
+    checks=(_check_track,),
 )
 
 
