@@ -33,6 +33,7 @@ from typing import Any, Mapping
 import numpy as np
 
 from . import flexible
+from ._bodies import box_inertia
 
 __all__ = ["PantographGeometry", "Pantograph", "geometry", "add_pantograph", "LINKS"]
 
@@ -84,10 +85,6 @@ def geometry(p: Mapping[str, Any]) -> PantographGeometry:
 def _quat_z(angle):
     return [math.cos(angle / 2), 0.0, 0.0, math.sin(angle / 2)]
 
-
-def _box_inertia(m, a, b, c):
-    return [m * (b * b + c * c) / 12, 0, 0, 0, m * (a * a + c * c) / 12, 0, 0, 0,
-            m * (a * a + b * b) / 12]
 
 
 @dataclass
@@ -144,7 +141,7 @@ def add_pantograph(core, mbs, p: Mapping[str, Any], *, origin, mount=None, flexi
     base = core.BodyParams()
     base.name = "base"
     base.mass = p["base_mass"]
-    base.inertia = _box_inertia(p["base_mass"], 0.3, 0.2, 0.1)
+    base.inertia = box_inertia(p["base_mass"], 0.3, 0.2, 0.1)
     base.r0 = world([0.0, 0.0])
     bodies["base"] = mbs.add_body(base)
 
@@ -182,13 +179,13 @@ def add_pantograph(core, mbs, p: Mapping[str, Any], *, origin, mount=None, flexi
     head = core.BodyParams()
     head.name = "head_base"
     head.mass = p["head_mass"]
-    head.inertia = _box_inertia(p["head_mass"], p["strip_length"], 0.08, 0.10)
+    head.inertia = box_inertia(p["head_mass"], p["strip_length"], 0.08, 0.10)
     head.r0 = world(geo.C)
     bodies["head_base"] = mbs.add_body(head)
     strip = core.BodyParams()
     strip.name = "strip_base"
     strip.mass = p["strip_mass"]
-    strip.inertia = _box_inertia(p["strip_mass"], p["strip_length"], 0.04, 0.06)
+    strip.inertia = box_inertia(p["strip_mass"], p["strip_length"], 0.04, 0.06)
     strip.r0 = world(geo.S)
     bodies["strip_base"] = mbs.add_body(strip)
 

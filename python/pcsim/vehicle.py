@@ -18,22 +18,18 @@ right face moves away.
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, field
 from typing import Any, Mapping
 
 import numpy as np
 
 from . import tire as tire_presets
+from ._bodies import box_inertia
 
 __all__ = ["Vehicle", "add_vehicle", "tire_layout", "G"]
 
 G = 9.81
 
-
-def _box(m, a, b, c):
-    return [m * (b * b + c * c) / 12, 0, 0, 0, m * (a * a + c * c) / 12, 0, 0, 0,
-            m * (a * a + b * b) / 12]
 
 
 @dataclass
@@ -88,7 +84,7 @@ def add_vehicle(core, mbs, p: Mapping[str, Any], *, x0: float, speed: float,
     car = core.BodyParams()
     car.name = "car_body"
     car.mass = m_car
-    car.inertia = _box(m_car, p["car_length"], p["car_width"], p["car_height"])
+    car.inertia = box_inertia(m_car, p["car_length"], p["car_width"], p["car_height"])
     car.r0 = [x0, 0.0, h_c]
     car.v0 = [speed, 0.0, 0.0]
     bodies["car_body"] = mbs.add_body(car)
