@@ -35,7 +35,26 @@ _DEFAULT_KEY = {
 _DOTTED = re.compile(r"([a-z_]+)\.([A-Za-z_][A-Za-z0-9_]*)$")
 
 
+# Multibody bodies built from the configuration -> the key that sets their mass or section.
+_BODY_KEY = {
+    "base": "pantograph.base_mass",
+    "head_base": "pantograph.head_mass",
+    "strip_base": "pantograph.strip_mass",
+    "lower_frame": "pantograph.lower_frame_diameter",
+    "upper_frame": "pantograph.upper_frame_diameter",
+    "support_rod": "pantograph.support_rod_diameter",
+    "steady_rod": "pantograph.steady_rod_diameter",
+    "car_body": "vehicle.car_mass",
+    "front_bogie": "vehicle.bogie_mass",
+    "rear_bogie": "vehicle.bogie_mass",
+}
+_BODY = re.compile(r"body '([A-Za-z0-9_]+)'")
+
+
 def _key_of(prefix: str, rest: str) -> str:
+    body = _BODY.fullmatch(prefix)
+    if body and body.group(1) in _BODY_KEY:
+        return _BODY_KEY[body.group(1)]
     m = _DOTTED.match(prefix)
     if m:
         try:

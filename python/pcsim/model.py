@@ -226,8 +226,9 @@ def solver_options(cfg: Any) -> _core.SolverOptions:
     v = _values(cfg)
     s = v["solver"]
     o = _core.SolverOptions()
-    o.rtol, o.atol = s["rtol"], s["atol"]
+    o.rtol = s["rtol"]
     multibody = v["load"]["kind"] in ("pantograph", "vehicle")
+    o.atol = s["atol"] or (1e-10 if multibody else 1e-8)  # see solver.atol
     o.max_step, o.initial_step = s["max_step"], s["initial_step"]
     if o.initial_step == 0.0 and multibody:
         o.initial_step = 1e-5  # see solver.initial_step

@@ -90,6 +90,13 @@ SIMULATION = Section(
 MIN_STEP = 1e-12  # s
 
 
+def _check_atol(v: Values) -> Errors:
+    """`solver.atol` is 0 (automatic) or at least 1e-30."""
+    a = v["solver.atol"]
+    if 0 < a < 1e-30:
+        yield ("solver.atol", f"must be 0 (automatic) or >= 1e-30, got {a!r}")
+
+
 def _check_steps(v: Values) -> Errors:
     """`solver.initial_step` must not exceed `solver.max_step` when both are set (> 0), and
     each is 0 or at least 1e-12 s: smaller steps no longer advance the time of a run
@@ -110,12 +117,17 @@ SOLVER = Section(
         Param("rtol", float, "-", default=1e-6, gt=0.0, lt=1.0, doc=(
             "Relative tolerance of IDA's local error test. "
             "Default: assumed tight enough for contact-force statistics.")),
-        Param("atol", float, "-", default=1e-8, ge=1e-30, doc=(
+        Param("atol", float, "-", default=0.0, ge=0.0, doc=(
             "Absolute tolerance of IDA's local error test, applied to every state "
-            "component in its own SI unit (m, rad, m/s, ...). "
-            "Default: assumed small against busbar deflections of the order of mm. "
-            "At least 1e-30: far below the double-precision resolution of any deflection, "
-            "while smaller values make IDA's error weights 1 / atol overflow.")),
+            "component in its own SI unit (m, rad, m/s, ...). 0 = automatic: 1e-8 for the "
+            "busbar with a moving force or the oscillator (assumed small against busbar "
+            "deflections of the order of mm); 1e-10 for the multibody models (load.kind = "
+            "'pantograph' or 'vehicle'), whose BDF2 steps are set by the small components "
+            "(busbar deflection, penetration, modal coordinates): measured on the car at "
+            "40 km/h against order 5 at rtol 1e-8, atol 1e-10, the contact-force SD is 3 % "
+            "low with 1e-8 and within 0.2 % with 1e-10 (tests/python/test_coupled_accuracy.py). "
+            "Otherwise at least 1e-30: far below the double-precision resolution of any "
+            "deflection, while smaller values make IDA's error weights 1 / atol overflow.")),
         Param("atol_multiplier", float, "-", default=0.0, ge=0.0, doc=(
             "Absolute tolerance of the constraint multipliers and contact forces in Newton's "
             "convergence test (they are out of IDA's error test). 0 = automatic: 1e-6 for the "
@@ -139,10 +151,12 @@ SOLVER = Section(
             "models (load.kind = 'pantograph' or 'vehicle'): BDF2 is A-stable and steps over "
             "the lightly damped kHz modes of the flexible links and the stiff joints, where "
             "orders 3-5 (not A-stable) fail Newton and error tests every few steps; measured "
-            "on the car with the rigid-flexible pantograph at 40 km/h: 10x fewer wall seconds, "
-            "contact-force SD within 0.1 % of an order-5 run at rtol 1e-8.")),
+            "on the car with the rigid-flexible pantograph at 40 km/h: 10x fewer wall seconds; "
+            "with the automatic atol (1e-10) the contact-force SD is within 0.2 % and the "
+            "history within 0.04 N of an order-5 run at rtol 1e-8 "
+            "(tests/python/test_coupled_accuracy.py).")),
     ),
-    checks=(_check_steps,),
+    checks=(_check_steps, _check_atol),
 )
 
 
