@@ -228,7 +228,7 @@ def solver_options(cfg: Any) -> _core.SolverOptions:
     o = _core.SolverOptions()
     o.rtol = s["rtol"]
     multibody = v["load"]["kind"] in ("pantograph", "vehicle")
-    o.atol = s["atol"] or (1e-10 if multibody else 1e-8)  # see solver.atol
+    o.atol = s["atol"] or (1e-9 if multibody else 1e-8)  # see solver.atol
     o.max_step, o.initial_step = s["max_step"], s["initial_step"]
     if o.initial_step == 0.0 and multibody:
         o.initial_step = 1e-5  # see solver.initial_step

@@ -121,11 +121,12 @@ SOLVER = Section(
             "Absolute tolerance of IDA's local error test, applied to every state "
             "component in its own SI unit (m, rad, m/s, ...). 0 = automatic: 1e-8 for the "
             "busbar with a moving force or the oscillator (assumed small against busbar "
-            "deflections of the order of mm); 1e-10 for the multibody models (load.kind = "
+            "deflections of the order of mm); 1e-9 for the multibody models (load.kind = "
             "'pantograph' or 'vehicle'), whose BDF2 steps are set by the small components "
             "(busbar deflection, penetration, modal coordinates): measured on the car at "
-            "40 km/h against order 5 at rtol 1e-8, atol 1e-10, the contact-force SD is 3 % "
-            "low with 1e-8 and within 0.2 % with 1e-10 (tests/python/test_coupled_accuracy.py). "
+            "40 km/h against tight references, the contact-force SD is 1.3-3 % low with "
+            "1e-8, 0.2-0.7 % with 1e-9 (1.5x the cost of 1e-8), 0.05-0.2 % with 1e-10 (2.2x) "
+            "(tests/python/test_coupled_accuracy.py). "
             "Otherwise at least 1e-30: far below the double-precision resolution of any "
             "deflection, while smaller values make IDA's error weights 1 / atol overflow.")),
         Param("atol_multiplier", float, "-", default=0.0, ge=0.0, doc=(
@@ -152,8 +153,8 @@ SOLVER = Section(
             "the lightly damped kHz modes of the flexible links and the stiff joints, where "
             "orders 3-5 (not A-stable) fail Newton and error tests every few steps; measured "
             "on the car with the rigid-flexible pantograph at 40 km/h: 10x fewer wall seconds; "
-            "with the automatic atol (1e-10) the contact-force SD is within 0.2 % and the "
-            "history within 0.04 N of an order-5 run at rtol 1e-8 "
+            "with the automatic atol (1e-9) the contact-force SD is within 1 % (0.65 % "
+            "measured) of an order-5 run at rtol 1e-8 "
             "(tests/python/test_coupled_accuracy.py).")),
     ),
     checks=(_check_steps, _check_atol),
