@@ -97,7 +97,7 @@ class Pantograph:
     head_sensor: str
     spring_force: int
     geometry: PantographGeometry
-    frames: dict[str, tuple] = field(default_factory=dict)  # link -> (origin, angle)
+    frames: dict[str, tuple] = field(default_factory=dict)  # link -> (mid-point, angle, length)
 
     def mode_tables(self) -> str:
         out = []
@@ -150,7 +150,7 @@ def add_pantograph(core, mbs, p: Mapping[str, Any], *, origin, mount=None, flexi
         L = float(np.linalg.norm(P2 - P1))
         ang = math.atan2(P2[1] - P1[1], P2[0] - P1[0])
         mid = (P1 + P2) / 2
-        frames[name] = (mid, ang, L, P1)
+        frames[name] = (mid, ang, L)
         sec = _section(p, name)
         if stiffness_scale != 1.0:
             sec = flexible.BeamSection(E=sec.E * stiffness_scale, G=sec.G * stiffness_scale,
@@ -193,7 +193,7 @@ def add_pantograph(core, mbs, p: Mapping[str, Any], *, origin, mount=None, flexi
         """Marker at base-frame point `pt` on `body` (nearest node + offset on a flexible link)."""
         i = bodies[body]
         if body in frames:
-            mid, ang, L, P1 = frames[body]
+            mid, ang, L = frames[body]
             c, s = math.cos(ang), math.sin(ang)
             d = pt - mid
             loc = np.array([c * d[0] + s * d[1], -s * d[0] + c * d[1], 0.0])

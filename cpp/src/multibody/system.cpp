@@ -948,7 +948,10 @@ double MultibodySystem::constraint_violation(const double* y, double t) const {
   double worst = 0;
   double yl[kMaxLocal], ypl[kMaxLocal], rl[kMaxLocal];
   const Index mu0 = offset() + n_block_ + n_constraints_;
-  for (auto& e : elements_) {
+  // elements are ordered bodies, joints, forces, tires: only the first two have such rows
+  const size_t n_constrained = bodies_.size() + joints_.size();
+  for (size_t i = 0; i < n_constrained; ++i) {
+    const auto& e = elements_[i];
     const size_t n = e->idx.size();
     for (size_t k = 0; k < n; ++k) yl[k] = y[e->idx[k]], ypl[k] = 0.0;
     e->eval(t, yl, ypl, rl);
@@ -960,15 +963,14 @@ double MultibodySystem::constraint_violation(const double* y, double t) const {
 
 std::vector<double> MultibodySystem::mass_matrix(int b, const double* y) const {
   if (b < 0 || b >= n_bodies()) throw std::invalid_argument("mass_matrix: unknown body");
-  const Invariants I = invariants(bodies_[b]);
+  build_elements();  // the first n_bodies() elements are the bodies, with their invariants
+  const Invariants& I = static_cast<const BodyElement&>(*elements_[b]).inv();
   const int nf = I.nf, n = 6 + nf;
   using D1 = ad::Dual<double, 6 + kMaxModes>;
   const double* q = y + q_index(b);
-  const double* u = y + u_index(b);
   const M3<D1> A = rotation(V4<D1>{D1(q[3]), D1(q[4]), D1(q[5]), D1(q[6])});
   std::array<D1, kMaxModes> qf, uf, ufd;
   for (int j = 0; j < nf; ++j) qf[j] = D1(q[7 + j]), uf[j] = D1(0.0), ufd[j] = D1::variable(0.0, 6 + j);
-  (void)u;
   const V3<D1> vd{D1::variable(0.0, 0), D1::variable(0.0, 1), D1::variable(0.0, 2)};
   const V3<D1> wd{D1::variable(0.0, 3), D1::variable(0.0, 4), D1::variable(0.0, 5)};
   const V3<D1> z{D1(0.0), D1(0.0), D1(0.0)};
@@ -1029,13 +1031,14 @@ void MultibodySystem::evaluate_outputs(double t, const double* y, const double* 
   for (int b = 0; b < n_bodies(); ++b)
     for (int k = 0; k < 7 + n_modes(b); ++k) out[o++] = y[q_index(b) + k];
   out[o++] = constraint_violation(y, t);
-  for (auto& tp : tires_) {
-    TireElement e(tp, tp.profile >= 0 ? &profiles_[tp.profile] : nullptr);
+  const size_t first_tire = elements_.size() - tires_.size();  // tires come last
+  for (size_t i = 0; i < tires_.size(); ++i) {
+    const auto& e = static_cast<const TireElement&>(*elements_[first_tire + i]);
     tire::UaContactKinematics<double> k;
     tire::UaTireForces<double> f;
     V3<double> Fw, Mw, arm;
     M3<double> A;
-    e.forces(y + q_index(tp.wheel.body), k, f, Fw, Mw, arm, A);
+    e.forces(y + q_index(tires_[i].wheel.body), k, f, Fw, Mw, arm, A);
     out[o++] = f.Fz, out[o++] = f.Fy, out[o++] = k.input.delta;
   }
   for (auto& sn : sensors_) {
@@ -1054,16 +1057,6 @@ void MultibodySystem::evaluate_outputs(double t, const double* y, const double* 
     for (int k = 0; k < 3; ++k) out[o + k] = P[k].v, out[o + 3 + k] = Pd[k].v, out[o + 6 + k] = Pd[k].d[0];
     o += 9;
   }
-}
-
-V3<double> marker_position(const MultibodySystem& s, const Marker& m, const double* y) {
-  const bool moving = m.body != kGround;
-  const MarkerShape ms = marker_shape(moving ? &s.body(m.body) : nullptr, m);
-  V3<double> P, Pd, sb;
-  M3<double> A;
-  marker_state(ms, moving, moving ? s.n_modes(m.body) : 0, moving ? y + s.q_index(m.body) : nullptr,
-               P, Pd, sb, A);
-  return P;
 }
 
 MarkerContact::MarkerContact(const MultibodySystem& system, Marker marker, double x0, double speed)

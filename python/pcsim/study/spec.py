@@ -86,6 +86,35 @@ def _merge(base: dict, extra: Mapping) -> dict:
     return out
 
 
+def read_toml(path: str) -> tuple[dict, str]:
+    """A TOML file's tables and its text (OSError, TOMLDecodeError, UnicodeDecodeError)."""
+    with open(path, "rb") as fh:
+        text = fh.read().decode("utf-8")
+    return tomllib.loads(text), text
+
+
+def base_config(file_dir: str, base: str, section: str, data: Mapping, case_over: Mapping,
+                errors: list) -> tuple[dict, str]:
+    """The base case config of a study or sweep file: the file named by `base` (relative to
+    `file_dir`), then the inline case sections `data`, then the `case_over` overrides; read
+    problems go to `errors` under `<section>.base`. Returns the config and the base file's
+    text."""
+    config: dict[str, Any] = {}
+    text = ""
+    if base:
+        base_path = os.path.join(file_dir, base)
+        try:
+            config, text = read_toml(base_path)
+        except OSError as exc:
+            errors.append((f"{section}.base", f"cannot read {base_path}: {exc.strerror or exc}"))
+        except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
+            errors.append((f"{section}.base", f"invalid TOML in {base_path}: {exc}"))
+    config = _merge(config, data)
+    if case_over:
+        errors.extend(_apply_overrides(config, case_over))
+    return config, text
+
+
 def load_study(path: str | os.PathLike, overrides: Mapping[str, Any] | None = None) -> Study:
     """Read, validate and expand a study file into its cases.
 
@@ -96,14 +125,11 @@ def load_study(path: str | os.PathLike, overrides: Mapping[str, Any] | None = No
     """
     source = os.fspath(path)
     try:
-        with open(source, "rb") as fh:
-            raw_bytes = fh.read()
-        data = tomllib.loads(raw_bytes.decode("utf-8"))
+        data, text = read_toml(source)
     except OSError as exc:
         raise ConfigError([(source, f"cannot read file: {exc.strerror or exc}")], source) from None
     except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
         raise ConfigError([(source, f"invalid TOML: {exc}")], source) from None
-    text = raw_bytes.decode("utf-8")
 
     errors: list[tuple[str, str]] = []
     study_raw = data.pop("study", None)
@@ -162,23 +188,8 @@ def load_study(path: str | os.PathLike, overrides: Mapping[str, Any] | None = No
                                                             "section.key (or use a nested table)"))
         models[name] = {"overrides": flat, "note": note}
 
-    # Base case config: the file named by study.base, then the inline sections.
-    base: dict[str, Any] = {}
-    base_text = ""
-    if params["base"]:
-        base_path = os.path.join(os.path.dirname(os.path.abspath(source)), params["base"])
-        try:
-            with open(base_path, "rb") as fh:
-                base_bytes = fh.read()
-            base = tomllib.loads(base_bytes.decode("utf-8"))
-            base_text = base_bytes.decode("utf-8")
-        except OSError as exc:
-            errors.append(("study.base", f"cannot read {base_path}: {exc.strerror or exc}"))
-        except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
-            errors.append(("study.base", f"invalid TOML in {base_path}: {exc}"))
-    base = _merge(base, data)
-    if case_over:
-        errors.extend(_apply_overrides(base, case_over))
+    base, base_text = base_config(os.path.dirname(os.path.abspath(source)), params["base"],
+                                  "study", data, case_over, errors)
     if errors:
         raise ConfigError(errors, source)
 

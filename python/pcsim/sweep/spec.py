@@ -18,7 +18,7 @@ from pcsim.config import SCHEMA, Config, ConfigError, load_config_dict
 from pcsim.config.core import _apply_overrides
 from pcsim.config.schema import _unknown, format_value
 from pcsim.config.sweep import SWEEP_SCHEMA
-from pcsim.study.spec import _merge
+from pcsim.study.spec import base_config, read_toml
 
 __all__ = ["SweepCase", "Sweep", "load_sweep", "case_hash", "expand_range"]
 
@@ -150,13 +150,6 @@ def _flat_overrides(table: Mapping[str, Any]) -> dict[str, Any]:
     return out
 
 
-def _read_toml(path: str) -> tuple[dict, str]:
-    with open(path, "rb") as fh:
-        raw = fh.read()
-    text = raw.decode("utf-8")
-    return tomllib.loads(text), text
-
-
 def load_sweep(path: str | os.PathLike, overrides: Mapping[str, Any] | None = None) -> Sweep:
     """Read, validate and expand a sweep file into its cases.
 
@@ -169,7 +162,7 @@ def load_sweep(path: str | os.PathLike, overrides: Mapping[str, Any] | None = No
     """
     source = os.fspath(path)
     try:
-        data, text = _read_toml(source)
+        data, text = read_toml(source)
     except OSError as exc:
         raise ConfigError([(source, f"cannot read file: {exc.strerror or exc}")], source) from None
     except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
@@ -295,21 +288,8 @@ def load_sweep(path: str | os.PathLike, overrides: Mapping[str, Any] | None = No
         raise ConfigError([("sweep", f"{len(combos) * len(seeds)} cases, more than "
                                      f"sweep.max_cases ({params['max_cases']})")], source)
 
-    # Base case config: the file named by sweep.base, then the inline sections.
-    base: dict[str, Any] = {}
-    base_text = ""
-    if params["base"]:
-        base_path = os.path.join(os.path.dirname(os.path.abspath(os.fspath(path))),
-                                 params["base"])
-        try:
-            base, base_text = _read_toml(base_path)
-        except OSError as exc:
-            errors.append(("sweep.base", f"cannot read {base_path}: {exc.strerror or exc}"))
-        except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
-            errors.append(("sweep.base", f"invalid TOML in {base_path}: {exc}"))
-    base = _merge(base, data)
-    if case_over:
-        errors.extend(_apply_overrides(base, case_over))
+    base, base_text = base_config(os.path.dirname(os.path.abspath(os.fspath(path))),
+                                  params["base"], "sweep", data, case_over, errors)
     if errors:
         raise ConfigError(errors, source)
     cases: list[SweepCase] = []

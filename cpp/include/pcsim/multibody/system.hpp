@@ -198,9 +198,6 @@ class MultibodySystem : public Component {
 // A marker of a multibody system as the contact point of a penalty contact (the pantograph's
 // strip on the busbar): lateral = world y. Along the track the point moves with the vehicle,
 // x = x0 + speed t (its small longitudinal motion relative to the car is neglected).
-// Position and velocity (world) of a marker at y.
-V3<double> marker_position(const MultibodySystem& s, const Marker& m, const double* y);
-
 class MarkerContact : public ContactBody {
  public:
   MarkerContact(const MultibodySystem& system, Marker marker, double x0, double speed);
