@@ -55,13 +55,15 @@ TOL_SCALES = (1000.0, 300.0, 100.0, 30.0, 10.0, 3.0, 1.0)
 STATS_KEYS = ("mean", "std", "max", "min")
 TARGET_RTF_1KM = 5.0
 TARGET_SPEEDUP = 30.0
+WINDOW_SPANS = 14            # busbar window of the windowed runs (lag, layers: the defaults)
 
 
 # =============================================================================================
 # configuration
 
-def make_config(length: float, t_end: float = 0.0):
-    """The benchmark case: examples/oscillator_multispan.toml over `length` m of busbar."""
+def make_config(length: float, t_end: float = 0.0, window: int = 0):
+    """The benchmark case: examples/oscillator_multispan.toml over `length` m of busbar;
+    window > 0: only a `window`-span busbar window with its absorbing layers (defaults)."""
     from pcsim.config import load_config
 
     base = load_config(str(CONFIG))
@@ -70,7 +72,8 @@ def make_config(length: float, t_end: float = 0.0):
     if abs(n_spans * span - length) > 1e-9 * length:
         raise SystemExit(f"length {length} m is not a whole number of {span} m spans")
     return base.with_overrides({"busbar.n_spans": n_spans, "busbar.probes": [],
-                                "simulation.t_end": float(t_end)})
+                                "simulation.t_end": float(t_end),
+                                "busbar.window_spans": int(window)})
 
 
 def crossing_time(cfg) -> float:
@@ -94,12 +97,12 @@ def rel_dev(a: dict, b: dict) -> dict:
 # pcsim
 
 def run_pcsim(length: float, t_end: float, wall_budget: float | None = None,
-              diag: bool = False) -> dict:
+              diag: bool = False, window: int = 0) -> dict:
     """One pcsim run (in this process); t_end = 0: the full crossing. With a wall budget the
     run is stopped (status 'interrupted', figures up to there) once it is spent."""
     from pcsim.model import simulate
 
-    cfg = make_config(length, t_end)
+    cfg = make_config(length, t_end, window)
     assert cfg["solver.rtol"] == PCSIM_RTOL and cfg["solver.atol"] == PCSIM_ATOL
     t0 = time.perf_counter()
     stop = None
@@ -494,7 +497,8 @@ def _import_core(tries: int = 4, wait: float = 30.0) -> None:
 def _worker(spec: dict) -> None:
     _import_core()
     if spec["code"] == "pcsim":
-        out = run_pcsim(spec["length"], spec["t_end"], spec.get("wall_budget"), spec.get("diag", False))
+        out = run_pcsim(spec["length"], spec["t_end"], spec.get("wall_budget"),
+                        spec.get("diag", False), spec.get("window", 0))
     else:
         out = run_scipy(spec["length"], spec["t_end"], spec["tol_scale"], spec.get("check", False),
                         spec.get("wall_budget"))
@@ -643,6 +647,9 @@ def main(argv=None) -> int:
                     help="hard wall-clock limit of one simulation (s, default 330)")
     ap.add_argument("--mem-limit-gb", type=float, default=4.0,
                     help="address-space cap of one simulation (GB, default 4)")
+    ap.add_argument("--window-spans", type=int, default=WINDOW_SPANS,
+                    help="also run the lengths above this many spans in a busbar window of "
+                         "this many spans with its absorbing layers (0: do not)")
     ap.add_argument("--_worker", help=argparse.SUPPRESS)
     args = ap.parse_args(argv)
     if args._worker:
@@ -762,12 +769,55 @@ def main(argv=None) -> int:
             print(f"  SciPy/pcsim wall at {float(L):g} m (t_end {c['t_end']:.4g} s{agree}): "
                   f"{c['ratio']:.3g}x   target >= {TARGET_SPEEDUP:g}x: "
                   f"{'met' if c['ratio'] >= TARGET_SPEEDUP else 'NOT met'}")
+    run_windowed(args, lengths, report, full)
     print(f"\nbenchmark wall time {time.perf_counter() - t_start:.0f} s; load average "
           f"{os.getloadavg()[0]:.2f} at the end (2 = both cores busy: timings then vary more)")
     if args.json:
         Path(args.json).write_text(json.dumps(report, indent=1))
         print(f"figures written to {args.json}")
     return 0
+
+
+def run_windowed(args, lengths, report, full) -> None:
+    """The lengths longer than the window, in the window: full crossings, their cost per
+    simulated second against length, and their contact-force statistics against the whole
+    busbar's where that crossing was measured."""
+    w = args.window_spans
+    span = make_config(100.0)["busbar.span_length"]
+    longer = [L for L in lengths if L > w * span] if w > 0 else []
+    if not longer:
+        return
+    print(f"\n== pcsim in a {w}-span busbar window (busbar.window_spans = {w}, lag and "
+          f"absorbing layers at their defaults) ==")
+    print("  the window stands for a busbar without end reflections; against the whole "
+          "(finite, lightly damped, reverberant) busbar its statistics differ (below)")
+    wins = {}
+    for L in longer:
+        r = run_case(args, "pcsim", L, 0.0, window=w)
+        print_pcsim(r, " (full crossing, windowed)")
+        report.setdefault("window", {})[str(L)] = r
+        if r["status"] == "ok":
+            wins[L] = r
+            if L in full and not full[L]["extrapolated"]:
+                fr = report["pcsim"][str(L)]["run"]
+                if "force" in fr and "force" in r:
+                    dev = {k: (r["force"][k] - fr["force"][k]) / abs(fr["force"][k])
+                           for k in STATS_KEYS}
+                    print("    window vs whole busbar (signed, relative): " + ", ".join(
+                        f"{k} {100 * v:+.3g} %" for k, v in dev.items()))
+                    report["window"][f"dev_{L:g}"] = dev
+    for L, r in sorted(wins.items()):
+        rtf = r["t_end"] / r["wall"]
+        print(f"  windowed {L:g} m: wall {fmt_s(r['wall'])} for {r['t_end']:.4g} s simulated, "
+              f"real-time factor {rtf:.3g}, {r['wall'] / L * 1e3:.3g} ms wall per metre of busbar"
+              + (f"   target (1 km) >= {TARGET_RTF_1KM:g}: {'met' if rtf >= TARGET_RTF_1KM else 'NOT met'}"
+                 if L == 1000.0 else ""))
+    ls = sorted(wins)
+    for a, b in zip(ls, ls[1:]):
+        g = (wins[b]["wall"] / wins[a]["wall"]) / (b / a)
+        print(f"  windowed full-crossing wall-time growth {a:g} m -> {b:g} m relative to linear: "
+              f"{g:.3g}   target <= 1: {'met' if g <= 1.0 else 'NOT met'}")
+        report["summary"][f"window_growth_{a:g}_{b:g}"] = g
 
 
 def run_baseline(args, lengths, report, soft) -> None:

@@ -104,7 +104,10 @@ PYBIND11_MODULE(_core, m) {
       .def_readwrite("start", &BusbarWindow::start)
       .def_readwrite("shift_length", &BusbarWindow::shift_length)
       .def_readwrite("lag", &BusbarWindow::lag)
-      .def_readwrite("max_shifts", &BusbarWindow::max_shifts);
+      .def_readwrite("max_shifts", &BusbarWindow::max_shifts)
+      .def_readwrite("sponge_back", &BusbarWindow::sponge_back)
+      .def_readwrite("sponge_front", &BusbarWindow::sponge_front)
+      .def_readwrite("sponge_damping", &BusbarWindow::sponge_damping);
 
   py::class_<BusbarParams>(m, "BusbarParams")
       .def(py::init<>())
@@ -355,6 +358,16 @@ PYBIND11_MODULE(_core, m) {
       .def_property_readonly("output_names", [](const Model& md) {
         std::vector<std::string> v;
         for (auto& o : md.output_info()) v.push_back(o.name);
+        return v;
+      })
+      .def_property_readonly("output_units", [](const Model& md) {
+        std::vector<std::string> v;
+        for (auto& o : md.output_info()) v.push_back(o.unit);
+        return v;
+      })
+      .def_property_readonly("output_descriptions", [](const Model& md) {
+        std::vector<std::string> v;
+        for (auto& o : md.output_info()) v.push_back(o.description);
         return v;
       });
 

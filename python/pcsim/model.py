@@ -67,6 +67,9 @@ def _busbar_params(b: Mapping[str, Any], load: Mapping[str, Any] | None = None
         win.x0, win.speed = load["x0"], load["speed"]
         win.start, win.shift_length, win.lag = start, shift, lag * span
         win.max_shifts = max(0, int(np.floor((total - w * span - start) / shift + 1e-9)))
+        sp = b.get("window_sponge_spans", 0) * span
+        win.sponge_back = win.sponge_front = sp
+        win.sponge_damping = b.get("window_sponge_damping", 0.0) if sp > 0 else 0.0
         p.window = win
     p.node_x = busbar_nodes({**b, "n_spans": n_spans}).tolist()
     p.EI = b["EI"]
@@ -326,6 +329,19 @@ def calibrate_preload(cfg: Any, tol: float = 1e-4, max_iter: int = 20, **kw: Any
                        f"(last preload {p1:.6g} N gave {f1:.6g} N)")
 
 
+def _output_info(cfg: Any) -> tuple[list[str], dict[str, str], dict[str, str]]:
+    """Output names, units and descriptions of the model of `cfg` (its signals even when a
+    run fails before its first output; none if the model itself cannot be built)."""
+    try:
+        model = build_model(cfg)
+        model.finalize()
+    except (RuntimeError, ValueError):
+        return [], {}, {}
+    names = list(model.output_names)
+    return (names, dict(zip(names, model.output_units)),
+            dict(zip(names, model.output_descriptions)))
+
+
 def simulate(cfg: Any, progress: Callable[[float, float], Any] | None = None,
              options: _core.SolverOptions | None = None) -> SimulationResult:
     """Run one simulation of a validated config. Failures come back as status 'failed' with
@@ -341,8 +357,9 @@ def simulate(cfg: Any, progress: Callable[[float, float], Any] | None = None,
             hint = ("check the pantograph geometry (pantograph.knee, head_pivot, rod_base: a "
                     "linkage at a dead point has no equilibrium), pantograph.static_contact_force, "
                     "the supports of the car (vehicle.*) and the track roughness (track.*)")
-            return SimulationResult(time=np.zeros(0), signals={}, units={}, descriptions={},
-                                    stats={}, status="failed",
+            names, units, desc = _output_info(cfg)
+            return SimulationResult(time=np.zeros(0), signals={n: np.zeros(0) for n in names},
+                                    units=units, descriptions=desc, stats={}, status="failed",
                                     message=f"at t = 0 s: {exc}; {hint}",
                                     wall_time=_time.perf_counter() - t0)
         model = build_model(cfg, preload=calib["preload"])

@@ -1,4 +1,4 @@
-foreach(t test_jacobians test_beam_modes test_integrator test_multibody test_multibody_slider_crank test_multibody_contact test_multibody_flexible test_ua_tire)
+foreach(t test_jacobians test_beam_modes test_integrator test_multibody test_multibody_slider_crank test_multibody_contact test_multibody_flexible test_ua_tire test_fast_nvector)
   add_executable(${t} ${t}.cpp)
   target_link_libraries(${t} PRIVATE pcsim_core)
   add_test(NAME ${t} COMMAND ${t} WORKING_DIRECTORY ${CMAKE_CURRENT_SOURCE_DIR})

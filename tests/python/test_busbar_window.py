@@ -1,9 +1,10 @@
 """The busbar window that travels with the load (busbar.window_spans > 0): scheduled events
 re-index the busbar state without a jump, the run is identical to the same-length full busbar
-until the first shift, and a non-periodic busbar is refused. Its accuracy against the whole
-busbar is measured here and quoted in the README: on the lightly damped default busbar the
-contact-force mean, max and min agree within 0.2 %, the SD within a few per cent (waves
-reflected by the window's trailing end), so the window is off by default.
+until the first shift, and a non-periodic busbar is refused. Without absorbing layers its
+accuracy against the whole busbar is a few per cent in the contact-force SD (waves reflected
+by the window's ends). With them (the default) the result converges with the window length:
+the window then stands for a busbar without end reflections, which the whole, lightly damped
+finite busbar is not (its own SD changes by 1-3 % with its length, measured below).
 """
 
 import numpy as np
@@ -22,7 +23,9 @@ def runs(request):
     base = cfg.with_overrides({"busbar.probes": [], "simulation.t_end": 3.0})
     full20 = pcsim.simulate(base.with_overrides({"busbar.n_spans": 20}))
     full19 = pcsim.simulate(base.with_overrides({"busbar.n_spans": 19}))
-    win = pcsim.simulate(base.with_overrides({"busbar.n_spans": 20, "busbar.window_spans": 19}))
+    win = pcsim.simulate(base.with_overrides({"busbar.n_spans": 20, "busbar.window_spans": 19,
+                                              "busbar.window_lag_spans": 3,
+                                              "busbar.window_sponge_damping": 0.0}))
     for r in (full20, full19, win):
         assert r.ok, r.message
     return full20, full19, win
@@ -54,6 +57,58 @@ def test_accuracy_against_the_whole_busbar(runs):
     for q in (np.mean, np.max, np.min):
         assert q(b) == pytest.approx(q(a), rel=2e-3)  # measured: 1.1e-3 (mean)
     assert np.std(b) == pytest.approx(np.std(a), rel=0.05)
+
+
+def _force_stats(r, t_from):
+    f = r.signals["contact_force"][r.time >= t_from]
+    return np.array([f.mean(), f.std(), f.max(), f.min()])
+
+
+@pytest.fixture(scope="module")
+def window_lengths(request):
+    """A 400 m crossing in a 12- and a 16-span window, with and without absorbing layers."""
+    cfg = load_config(request.config.rootpath / "examples" / "oscillator_multispan.toml")
+    base = cfg.with_overrides({"busbar.probes": [], "busbar.n_spans": 40})
+    out = {}
+    for damping in (200.0, 0.0):
+        for w, lag in ((12, 5), (16, 7)):
+            r = pcsim.simulate(base.with_overrides({
+                "busbar.window_spans": w, "busbar.window_lag_spans": lag,
+                "busbar.window_sponge_spans": 3, "busbar.window_sponge_damping": damping}))
+            assert r.ok, r.message
+            out[damping, w] = r
+    return out
+
+
+def test_absorbing_layers_make_the_result_independent_of_the_window_length(window_lengths):
+    # after the entry transient (t >= 6 s): measured SD 0.36 % apart with the layers,
+    # 1.6 % without; max and min 1.0-1.1 % with, 1.7-1.9 % without
+    t_from = 6.0
+    rel = {d: np.abs(_force_stats(window_lengths[d, 12], t_from) /
+                     _force_stats(window_lengths[d, 16], t_from) - 1) for d in (200.0, 0.0)}
+    assert rel[200.0][0] < 1e-3 and rel[200.0][1] < 6e-3
+    assert rel[200.0][1] * 3 < rel[0.0][1]  # the layers, not luck, make the SD agree
+    assert max(rel[200.0][2:]) < 1.5e-2
+
+
+def test_absorbing_layers_keep_the_mean_and_cost_less(window_lengths):
+    for w in (12, 16):
+        a, b = window_lengths[200.0, w], window_lengths[0.0, w]
+        assert _force_stats(a, 0.5)[0] == pytest.approx(_force_stats(b, 0.5)[0], rel=1e-3)
+        assert a.stats["scheduled_events"] == b.stats["scheduled_events"] > 20
+        # quiet window ends: the restarts after the shifts need fewer steps (measured 0.6x)
+        assert a.stats["steps"] < 0.85 * b.stats["steps"]
+
+
+def test_layers_must_leave_room_for_the_load(request):
+    from pcsim.config import ConfigError
+    cfg = load_config(request.config.rootpath / "examples" / "oscillator_multispan.toml")
+    with pytest.raises(ConfigError, match="busbar.window_lag_spans"):
+        cfg.with_overrides({"busbar.n_spans": 40, "busbar.window_spans": 12,
+                            "busbar.window_lag_spans": 2})
+    with pytest.raises(ConfigError, match="busbar.window_spans"):
+        cfg.with_overrides({"busbar.n_spans": 40, "busbar.window_spans": 10,
+                            "busbar.window_lag_spans": 7})
 
 
 def test_non_periodic_busbar_is_refused():

@@ -69,6 +69,11 @@ Busbar::Busbar(std::string name, BusbarParams p) : Component(std::move(name)), p
       throw std::invalid_argument("busbar window: the load speed must be > 0");
     if (w.lag < 0 || w.max_shifts < 0 || !std::isfinite(w.start))
       throw std::invalid_argument("busbar window: lag and max_shifts must be >= 0");
+    const double len_w = x.back() - x.front();
+    if (!(w.sponge_back >= 0 && w.sponge_front >= 0 && w.sponge_damping >= 0) ||
+        !std::isfinite(w.sponge_damping) || w.sponge_back + w.sponge_front > len_w)
+      throw std::invalid_argument(
+          "busbar window: sponge lengths and damping must be >= 0, the layers inside the window");
     // periodicity: every support shifted by one window step lands on an identical support
     for (auto& s : p_.supports) {
       const double xs = s.x + w.shift_length;
@@ -87,6 +92,83 @@ Busbar::Busbar(std::string name, BusbarParams p) : Component(std::move(name)), p
   for (Index d = 0; d < 2 * nn; ++d)
     if (!fixed[d]) free_[d] = n_free_++;
   if (n_free_ == 0) throw std::invalid_argument("busbar: every dof is fixed");
+  setup_sponges();
+}
+
+namespace {
+// Consistent mass of a Hermite element (dofs v_i, theta_i, v_j, theta_j).
+void element_mass(double m, double l, double Me[4][4]) {
+  const double mm = m * l / 420.0, l2 = l * l;
+  const double v[4][4] = {{156 * mm, 22 * l * mm, 54 * mm, -13 * l * mm},
+                          {22 * l * mm, 4 * l2 * mm, 13 * l * mm, -3 * l2 * mm},
+                          {54 * mm, 13 * l * mm, 156 * mm, -22 * l * mm},
+                          {-13 * l * mm, -3 * l2 * mm, -22 * l * mm, 4 * l2 * mm}};
+  for (int i = 0; i < 4; ++i)
+    for (int j = 0; j < 4; ++j) Me[i][j] = v[i][j];
+}
+}  // namespace
+
+void Busbar::setup_sponges() {
+  const auto& w = p_.window;
+  sponge_.clear();
+  if (!w.enabled || w.sponge_damping == 0) return;
+  const double x_lo = p_.node_x.front(), x_hi = p_.node_x.back();
+  for (Index e = 0; e < n_elements(); ++e) {
+    // ramp at the element's midpoint; the layers move with the window
+    const double xm = 0.5 * (p_.node_x[e] + p_.node_x[e + 1]);
+    if (w.sponge_back > 0 && xm < x_lo + w.sponge_back) {
+      const double r = (x_lo + w.sponge_back - xm) / w.sponge_back;
+      sponge_.push_back({e, w.sponge_damping * r * r, false});
+    } else if (w.sponge_front > 0 && xm > x_hi - w.sponge_front) {
+      const double r = (xm - (x_hi - w.sponge_front)) / w.sponge_front;
+      sponge_.push_back({e, w.sponge_damping * r * r, true});
+    }
+  }
+}
+
+bool Busbar::sponge_active(bool front) const {
+  // a layer absorbs only where the window's end is not the busbar's own end
+  return front ? shifts_ < p_.window.max_shifts : origin_ > 0;
+}
+
+void Busbar::residual(double, const double* y, const double*, double* r) const {
+  if (sponge_.empty()) return;
+  const bool back_on = sponge_active(false), front_on = sponge_active(true);
+  double Me[4][4];
+  for (const auto& s : sponge_) {
+    if (!(s.front ? front_on : back_on)) continue;
+    element_mass(p_.mass_per_length, element_length(s.element), Me);
+    Index rows[4], cols[4];
+    for (int i = 0; i < 4; ++i) {
+      rows[i] = v_index(2 * s.element + i);
+      cols[i] = rows[i];
+    }
+    for (int i = 0; i < 4; ++i) {
+      if (rows[i] < 0) continue;
+      double f = 0;
+      for (int j = 0; j < 4; ++j)
+        if (cols[j] >= 0) f += Me[i][j] * y[cols[j]];
+      r[rows[i]] += s.alpha * f;
+    }
+  }
+}
+
+void Busbar::jacobian(double, const double*, const double*, double, JacobianSink& J) const {
+  if (sponge_.empty()) return;
+  const bool back_on = sponge_active(false), front_on = sponge_active(true);
+  double Me[4][4];
+  for (const auto& s : sponge_) {
+    if (!(s.front ? front_on : back_on)) continue;
+    element_mass(p_.mass_per_length, element_length(s.element), Me);
+    for (int i = 0; i < 4; ++i) {
+      const Index ri = v_index(2 * s.element + i);
+      if (ri < 0) continue;
+      for (int j = 0; j < 4; ++j) {
+        const Index cj = v_index(2 * s.element + j);
+        if (cj >= 0) J.add(ri, cj, s.alpha * Me[i][j]);
+      }
+    }
+  }
 }
 
 void Busbar::linear_part(Triplets& a0, Triplets& a1) const {

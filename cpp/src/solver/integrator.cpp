@@ -1,4 +1,5 @@
 #include "pcsim/solver/integrator.hpp"
+#include "pcsim/solver/fast_nvector.hpp"
 
 #include <chrono>
 #include <cmath>
@@ -536,6 +537,7 @@ Result Integrator::run(const ProgressFn& progress) {
     s.id = N_VNew_Serial(n, s.ctx);
     // fused vector operations: IDA's predictor and history updates in one pass over memory
     N_VEnableFusedOps_Serial(s.y, SUNTRUE);
+    use_fast_nvector_ops(s.y);
     std::memcpy(N_VGetArrayPointer(s.id), ids.data(), sizeof(double) * n);
     s.A = SUNSparseMatrix(n, n, model_.pattern().nnz(), CSC_MAT, s.ctx);
     copy_pattern(model_.pattern(), s.A);

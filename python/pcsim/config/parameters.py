@@ -186,6 +186,16 @@ def _check_window(v: Values) -> Errors:
     if lag + step >= w:
         yield ("busbar.window_spans",
                f"must exceed window_lag_spans + window_shift_spans ({lag + step}), got {w}")
+    sponge = v["busbar.window_sponge_spans"] if v["busbar.window_sponge_damping"] > 0 else 0
+    if sponge and lag < sponge:
+        yield ("busbar.window_lag_spans",
+               f"must be >= window_sponge_spans ({sponge}): the load stays out of the "
+               f"absorbing layer behind it, got {lag}")
+    if sponge and w - lag - step < sponge:
+        yield ("busbar.window_spans",
+               f"must be >= window_lag_spans + window_shift_spans + window_sponge_spans "
+               f"({lag + step + sponge}): the load stays out of the absorbing layer ahead, "
+               f"got {w}")
 
 
 def _check_mesh(v: Values) -> Errors:
@@ -280,15 +290,34 @@ BUSBAR = Section(
             "the window is integrated, so the cost per second no longer grows with the "
             "busbar length. The busbar ahead enters the window undeflected and at rest, "
             "the busbar left behind is dropped, and the window's two ends carry "
-            "left_end / right_end. 0 (default): the whole busbar, no window. The error "
-            "against the whole busbar is measured in tests/python/test_busbar_window.py "
-            "and quoted in the README.")),
-        Param("window_lag_spans", int, "-", default=3, ge=0, doc=(
-            "Spans of the window kept behind the load. Default: assumed, 3 spans (the "
-            "response decays behind the load over a few spans).")),
+            "left_end / right_end, with absorbing layers (window_sponge_*) inside them "
+            "once they are away from the busbar's own ends. 0 (default): the whole busbar, "
+            "no window. The window stands for a busbar without end reflections; its "
+            "difference from the whole (finite, reverberant) busbar is measured in "
+            "tests/python/test_busbar_window.py and benchmarks/bench_busbar.py and quoted "
+            "in the README.")),
+        Param("window_lag_spans", int, "-", default=6, ge=0, doc=(
+            "Spans of the window kept behind the load, absorbing layer included. "
+            "Default: assumed, 6 spans (3 free spans behind the load plus the default "
+            "3-span layer).")),
         Param("window_shift_spans", int, "-", default=1, ge=1, doc=(
             "Spans the window moves on at each shift. Default 1: the smallest step, "
             "keeping the load at the same place in the window.")),
+        Param("window_sponge_spans", int, "-", default=3, ge=0, doc=(
+            "Spans at each end of the window that form an absorbing layer (extra "
+            "mass-proportional damping rising quadratically towards the window's end), so "
+            "waves running away from the load leave the window instead of reflecting "
+            "back; the layer behind the load acts once the window has left the busbar's "
+            "start, the one ahead until the window reaches its end. Part of window_spans. "
+            "Default: assumed, 3 spans (30 m at 10 m spans, longer than the bending waves "
+            "of the first pass bands); measured: with the layers the 1 km crossing's "
+            "contact-force SD changes by 2e-5 between 14- and 20-span windows, by 3e-3 "
+            "without them, and the run is 2.6x faster (quieter restarts at the shifts).")),
+        Param("window_sponge_damping", float, "1/s", default=200.0, ge=0.0, doc=(
+            "Mass-proportional damping coefficient reached at the outer edge of each "
+            "absorbing layer. 0: no layers. Default: assumed, 200 1/s (critical for "
+            "waves of 16 Hz at the edge, a ramp gentle enough not to reflect the slower "
+            "ones; 50 and 800 1/s changed the SD of a 400 m test by under 0.4 %).")),
     ),
     checks=(_check_mesh, _check_probes, _check_window),
 )

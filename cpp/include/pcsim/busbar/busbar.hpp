@@ -34,6 +34,11 @@ struct BusbarWindow {
   double shift_length = 0;   // m, one shift (a whole number of spans)
   double lag = 0;            // m, window kept behind the load
   long max_shifts = 0;
+  // Absorbing layers at the window's two ends: extra mass-proportional damping
+  // alpha(x) = sponge_damping * r^2, r rising from 0 to 1 across the last `sponge_back` /
+  // `sponge_front` metres, so waves leave the window instead of reflecting from its ends.
+  double sponge_back = 0, sponge_front = 0;  // m
+  double sponge_damping = 0;                 // 1/s
 };
 
 struct BusbarParams {
@@ -61,6 +66,10 @@ class Busbar : public Component {
   }
   Index size() const override { return 2 * n_free_; }
   void linear_part(Triplets& a0, Triplets& a1) const override;
+  // The window's absorbing layers (not constant: each switches on/off at the shifts).
+  void residual(double t, const double* y, const double* yp, double* r) const override;
+  void jacobian(double t, const double* y, const double* yp, double cj,
+                JacobianSink& J) const override;
   std::vector<OutputInfo> outputs() const override;
   double next_event_time(double t) const override;
   void apply_event(double t, double* y, double* yp) override;
@@ -94,6 +103,14 @@ class Busbar : public Component {
   double origin_ = 0;  // window position on the line
   long shifts_ = 0;
   Index shift_nodes_ = 0;
+  struct SpongeElement {
+    Index element;
+    double alpha;  // 1/s
+    bool front;
+  };
+  std::vector<SpongeElement> sponge_;
+  void setup_sponges();
+  bool sponge_active(bool front) const;
 };
 
 }  // namespace pcsim

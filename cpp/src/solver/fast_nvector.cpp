@@ -1,0 +1,83 @@
+#include "pcsim/solver/fast_nvector.hpp"
+
+#include <cmath>
+
+#include <nvector/nvector_serial.h>
+
+namespace pcsim {
+namespace fast_nvector {
+
+namespace {
+// sum_i (x_i w_i)^2 [id_i > 0] with four independent partial sums
+template <bool Masked>
+double wsqr_sum(const double* x, const double* w, const double* id, sunindextype n) {
+  double s0 = 0, s1 = 0, s2 = 0, s3 = 0;
+  sunindextype i = 0;
+  for (; i + 4 <= n; i += 4) {
+    double a0 = x[i] * w[i], a1 = x[i + 1] * w[i + 1];
+    double a2 = x[i + 2] * w[i + 2], a3 = x[i + 3] * w[i + 3];
+    if (Masked) {
+      a0 = id[i] > 0 ? a0 : 0.0, a1 = id[i + 1] > 0 ? a1 : 0.0;
+      a2 = id[i + 2] > 0 ? a2 : 0.0, a3 = id[i + 3] > 0 ? a3 : 0.0;
+    }
+    s0 += a0 * a0, s1 += a1 * a1, s2 += a2 * a2, s3 += a3 * a3;
+  }
+  for (; i < n; ++i) {
+    const double a = (!Masked || id[i] > 0) ? x[i] * w[i] : 0.0;
+    s0 += a * a;
+  }
+  return (s0 + s1) + (s2 + s3);
+}
+
+template <int K>
+void combine(const double* c, double* const* x, double* z, sunindextype n) {
+  for (sunindextype i = 0; i < n; ++i) {
+    double s = c[0] * x[0][i];
+    for (int k = 1; k < K; ++k) s += c[k] * x[k][i];
+    z[i] = s;  // z may be one of the x: each entry is read before it is written
+  }
+}
+}  // namespace
+
+double wrms_norm(N_Vector x, N_Vector w) {
+  const sunindextype n = NV_LENGTH_S(x);
+  return std::sqrt(wsqr_sum<false>(NV_DATA_S(x), NV_DATA_S(w), nullptr, n) /
+                   static_cast<double>(n));
+}
+
+double wrms_norm_mask(N_Vector x, N_Vector w, N_Vector id) {
+  const sunindextype n = NV_LENGTH_S(x);
+  return std::sqrt(wsqr_sum<true>(NV_DATA_S(x), NV_DATA_S(w), NV_DATA_S(id), n) /
+                   static_cast<double>(n));
+}
+
+int linear_combination(int nvec, double* c, N_Vector* X, N_Vector z) {
+  constexpr int kMax = 8;
+  if (nvec < 1) return -1;
+  if (nvec > kMax) return N_VLinearCombination_Serial(nvec, c, X, z);
+  double* x[kMax];
+  for (int k = 0; k < nvec; ++k) x[k] = NV_DATA_S(X[k]);
+  const sunindextype n = NV_LENGTH_S(z);
+  double* zd = NV_DATA_S(z);
+  switch (nvec) {
+    case 1: combine<1>(c, x, zd, n); break;
+    case 2: combine<2>(c, x, zd, n); break;
+    case 3: combine<3>(c, x, zd, n); break;
+    case 4: combine<4>(c, x, zd, n); break;
+    case 5: combine<5>(c, x, zd, n); break;
+    case 6: combine<6>(c, x, zd, n); break;
+    case 7: combine<7>(c, x, zd, n); break;
+    default: combine<8>(c, x, zd, n); break;
+  }
+  return 0;
+}
+
+}  // namespace fast_nvector
+
+void use_fast_nvector_ops(N_Vector v) {
+  v->ops->nvwrmsnorm = fast_nvector::wrms_norm;
+  v->ops->nvwrmsnormmask = fast_nvector::wrms_norm_mask;
+  v->ops->nvlinearcombination = fast_nvector::linear_combination;
+}
+
+}  // namespace pcsim

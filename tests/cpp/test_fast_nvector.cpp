@@ -1,0 +1,80 @@
+// pcsim's replacement N_Vector kernels against SUNDIALS' own serial operations (the second
+// implementation): weighted RMS norms with and without a mask, and linear combinations of
+// 1..10 vectors (10 takes the library fallback), with the result aliasing an input as IDA
+// does, on a length that is not a multiple of the unrolling.
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <random>
+#include <vector>
+
+#include <nvector/nvector_serial.h>
+#include <sundials/sundials_context.h>
+
+#include "check.hpp"
+#include "pcsim/solver/fast_nvector.hpp"
+
+using namespace pcsim;
+
+int main() {
+  SUNContext ctx;
+  SUNContext_Create(nullptr, &ctx);
+  const sunindextype n = 1003;
+  std::mt19937 rng(7);
+  std::uniform_real_distribution<double> u(-1.0, 1.0);
+  auto random_vector = [&]() {
+    N_Vector v = N_VNew_Serial(n, ctx);
+    for (sunindextype i = 0; i < n; ++i) NV_Ith_S(v, i) = u(rng) * std::pow(10.0, 3 * u(rng));
+    return v;
+  };
+  N_Vector x = random_vector(), w = random_vector(), id = N_VNew_Serial(n, ctx);
+  for (sunindextype i = 0; i < n; ++i) {
+    NV_Ith_S(w, i) = std::abs(NV_Ith_S(w, i));
+    NV_Ith_S(id, i) = (i % 3 == 0) ? 0.0 : 1.0;
+  }
+  CHECK_CLOSE(fast_nvector::wrms_norm(x, w), N_VWrmsNorm_Serial(x, w), 1e-14, "wrms norm");
+  CHECK_CLOSE(fast_nvector::wrms_norm_mask(x, w, id), N_VWrmsNormMask_Serial(x, w, id), 1e-14,
+              "masked wrms norm");
+  N_VConst(0.0, id);
+  CHECK(fast_nvector::wrms_norm_mask(x, w, id) == 0.0, "all masked out");
+
+  for (int nvec = 1; nvec <= 10; ++nvec) {
+    std::vector<N_Vector> X;
+    std::vector<double> c;
+    for (int k = 0; k < nvec; ++k) X.push_back(random_vector()), c.push_back(u(rng));
+    N_Vector ref = N_VNew_Serial(n, ctx), z = N_VNew_Serial(n, ctx);
+    N_VLinearCombination_Serial(nvec, c.data(), X.data(), ref);
+    CHECK(fast_nvector::linear_combination(nvec, c.data(), X.data(), z) == 0, "return code");
+    double err = 0, scale = 0;
+    for (sunindextype i = 0; i < n; ++i) {
+      err = std::max(err, std::abs(NV_Ith_S(z, i) - NV_Ith_S(ref, i)));
+      scale = std::max(scale, std::abs(NV_Ith_S(ref, i)));
+    }
+    CHECK(err <= 1e-14 * scale, "linear combination of %d vectors: error %g of %g", nvec, err,
+          scale);
+    // in place: z = X[0] as IDA uses it (all nvec); z = X[last] too for pcsim's own kernels
+    // (nvec <= 8; SUNDIALS' fallback supports only X[0])
+    for (int alias : {0, nvec - 1}) {
+      if (alias > 0 && nvec > 8) continue;
+      std::vector<N_Vector> Y;
+      for (N_Vector v : X) Y.push_back(N_VClone(v)), N_VScale(1.0, v, Y.back());
+      fast_nvector::linear_combination(nvec, c.data(), Y.data(), Y[alias]);
+      err = 0;
+      for (sunindextype i = 0; i < n; ++i)
+        err = std::max(err, std::abs(NV_Ith_S(Y[alias], i) - NV_Ith_S(ref, i)));
+      CHECK(err <= 1e-14 * scale, "combination of %d vectors into X[%d]: error %g", nvec,
+            alias, err);
+      for (N_Vector v : Y) N_VDestroy(v);
+    }
+    for (N_Vector v : X) N_VDestroy(v);
+    N_VDestroy(ref), N_VDestroy(z);
+  }
+  // installed on a vector, inherited by its clones
+  use_fast_nvector_ops(x);
+  N_Vector y = N_VClone(x);
+  CHECK(y->ops->nvwrmsnorm == fast_nvector::wrms_norm, "clone inherits the kernels");
+  CHECK(y->ops->nvlinearcombination == fast_nvector::linear_combination, "clone inherits");
+  N_VDestroy(y), N_VDestroy(x), N_VDestroy(w), N_VDestroy(id);
+  SUNContext_Free(&ctx);
+  return pcsim_report("test_fast_nvector");
+}
