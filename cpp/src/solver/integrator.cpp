@@ -55,7 +55,26 @@ struct RunContext {
   SolverStats* stats = nullptr;
   std::string error;           // first exception / non-finite message
   std::string ida_message;     // last message from IDA's error handler
+  double rtol = 0;
+  const double* atol = nullptr;  // per unknown
 };
+
+// IDA's error weights 1 / (rtol |y_i| + atol_i) in one pass (its own takes four)
+int error_weights_cb(N_Vector y, N_Vector ewt, void* user) {
+  const auto* ctx = static_cast<const RunContext*>(user);
+  const sunindextype n = N_VGetLength(y);
+  const double* yv = N_VGetArrayPointer(y);
+  double* w = N_VGetArrayPointer(ewt);
+  const double rtol = ctx->rtol;
+  const double* atol = ctx->atol;
+  bool ok = true;
+  for (sunindextype i = 0; i < n; ++i) {
+    const double d = rtol * std::abs(yv[i]) + atol[i];
+    ok = ok && d > 0;
+    w[i] = 1.0 / d;
+  }
+  return ok ? 0 : -1;
+}
 
 // Fills the CSC structure of a SUNDIALS sparse matrix from the model's pattern.
 void copy_pattern(const CscPattern& p, SUNMatrix A) {
@@ -587,7 +606,9 @@ Result Integrator::run(const ProgressFn& progress) {
     for (Index i = 0; i < n; ++i)
       av[i] = kinds[i] == 1 ? opt_.atol * opt_.atol_rate
                             : (kinds[i] == 2 ? opt_.atol_multiplier : opt_.atol);
-    check(IDASVtolerances(s.ida, opt_.rtol, s.atol), "IDASVtolerances");
+    ctx.rtol = opt_.rtol;
+    ctx.atol = av;
+    check(IDAWFtolerances(s.ida, error_weights_cb), "IDAWFtolerances");
     check(IDASetUserData(s.ida, &ctx), "IDASetUserData");
     check(IDASetId(s.ida, s.id), "IDASetId");
     // algebraic unknowns (multipliers) stay out of the error test; without any, IDA's plain

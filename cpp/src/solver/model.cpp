@@ -31,12 +31,14 @@ void Model::Csr::build(const CscPattern& p, const std::vector<double>& v) {
       }
 }
 
-void Model::Csr::multiply_add(const double* x, double* y) const {
-  const Index n = static_cast<Index>(ptr.size()) - 1;
+void Model::multiply_pair(const Csr& a0, const double* y, const Csr& a1, const double* yp,
+                          double* r) {
+  const Index n = static_cast<Index>(a0.ptr.size()) - 1;
   for (Index i = 0; i < n; ++i) {
     double s = 0;
-    for (Index q = ptr[i]; q < ptr[i + 1]; ++q) s += val[q] * x[col[q]];
-    y[i] += s;
+    for (Index q = a0.ptr[i]; q < a0.ptr[i + 1]; ++q) s += a0.val[q] * y[a0.col[q]];
+    for (Index q = a1.ptr[i]; q < a1.ptr[i + 1]; ++q) s += a1.val[q] * yp[a1.col[q]];
+    r[i] = s;
   }
 }
 
@@ -104,9 +106,7 @@ std::vector<double> Model::initial_guess() const {
 }
 
 void Model::residual(double t, const double* y, const double* yp, double* r) const {
-  std::fill(r, r + n_, 0.0);
-  r0_.multiply_add(y, r);
-  r1_.multiply_add(yp, r);
+  multiply_pair(r0_, y, r1_, yp, r);
   for (auto& c : components_) c->residual(t, y, yp, r);
 }
 

@@ -65,8 +65,10 @@ class Model {
     std::vector<Index> ptr, col;
     std::vector<double> val;
     void build(const CscPattern& p, const std::vector<double>& v);
-    void multiply_add(const double* x, double* y) const;
   };
+  // r = A0 y + A1 y' in one pass over r (both have one row per unknown)
+  static void multiply_pair(const Csr& a0, const double* y, const Csr& a1, const double* yp,
+                            double* r);
   Csr r0_, r1_;
   int n_roots_ = 0;
   std::vector<int> root_offsets_;
