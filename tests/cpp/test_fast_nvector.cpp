@@ -1,7 +1,8 @@
 // pcsim's replacement N_Vector kernels against SUNDIALS' own serial operations (the second
-// implementation): weighted RMS norms with and without a mask, and linear combinations of
-// 1..10 vectors (10 takes the library fallback), with the result aliasing an input as IDA
-// does, on a length that is not a multiple of the unrolling.
+// implementation): weighted RMS norms with and without a mask, linear combinations of 1..10
+// vectors (10 takes the library fallback), linear sums, scalings, constants and their
+// vector-array forms, with the result aliasing an input as IDA does, on a length that is
+// not a multiple of the unrolling.
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
@@ -69,11 +70,58 @@ int main() {
     for (N_Vector v : X) N_VDestroy(v);
     N_VDestroy(ref), N_VDestroy(z);
   }
+  // linear sums, scalings and constants, in place too, single and as vector arrays
+  auto max_diff = [&](N_Vector a, N_Vector b) {
+    double e = 0;
+    for (sunindextype i = 0; i < n; ++i) e = std::max(e, std::abs(NV_Ith_S(a, i) - NV_Ith_S(b, i)));
+    return e;
+  };
+  {
+    N_Vector a = random_vector(), b = random_vector(), ref = N_VNew_Serial(n, ctx);
+    N_Vector z = N_VNew_Serial(n, ctx);
+    const double ca = u(rng), cb = u(rng);
+    N_VLinearSum_Serial(ca, a, cb, b, ref);
+    fast_nvector::linear_sum(ca, a, cb, b, z);
+    CHECK(max_diff(z, ref) <= 1e-15 * N_VMaxNorm_Serial(ref), "linear sum");
+    N_VScale_Serial(1.0, b, z);
+    fast_nvector::linear_sum(ca, a, cb, z, z);  // into y
+    CHECK(max_diff(z, ref) <= 1e-15 * N_VMaxNorm_Serial(ref), "linear sum into y");
+    N_VScale_Serial(1.0, a, z);
+    fast_nvector::linear_sum(ca, z, cb, b, z);  // into x
+    CHECK(max_diff(z, ref) <= 1e-15 * N_VMaxNorm_Serial(ref), "linear sum into x");
+    N_VScale_Serial(ca, a, ref);
+    N_VScale_Serial(1.0, a, z);
+    fast_nvector::scale(ca, z, z);
+    CHECK(max_diff(z, ref) == 0.0, "scale in place");
+    fast_nvector::constant(ca, z);
+    N_VConst_Serial(ca, ref);
+    CHECK(max_diff(z, ref) == 0.0, "constant");
+    N_Vector X[3] = {random_vector(), random_vector(), random_vector()};
+    N_Vector Y[3] = {random_vector(), random_vector(), random_vector()};
+    N_Vector R[3] = {N_VNew_Serial(n, ctx), N_VNew_Serial(n, ctx), N_VNew_Serial(n, ctx)};
+    N_Vector Z[3] = {N_VNew_Serial(n, ctx), N_VNew_Serial(n, ctx), N_VNew_Serial(n, ctx)};
+    double c3[3] = {u(rng), u(rng), u(rng)};
+    N_VLinearSumVectorArray_Serial(3, ca, X, cb, Y, R);
+    CHECK(fast_nvector::linear_sum_vector_array(3, ca, X, cb, Y, Z) == 0, "return code");
+    for (int k = 0; k < 3; ++k)
+      CHECK(max_diff(Z[k], R[k]) <= 1e-15 * N_VMaxNorm_Serial(R[k]), "linear sum array %d", k);
+    N_VScaleVectorArray_Serial(3, c3, X, R);
+    CHECK(fast_nvector::scale_vector_array(3, c3, X, Z) == 0, "return code");
+    for (int k = 0; k < 3; ++k) CHECK(max_diff(Z[k], R[k]) == 0.0, "scale array %d", k);
+    for (int k = 0; k < 3; ++k) N_VDestroy(X[k]), N_VDestroy(Y[k]), N_VDestroy(R[k]), N_VDestroy(Z[k]);
+    N_VDestroy(a), N_VDestroy(b), N_VDestroy(ref), N_VDestroy(z);
+  }
+
   // installed on a vector, inherited by its clones
   use_fast_nvector_ops(x);
   N_Vector y = N_VClone(x);
   CHECK(y->ops->nvwrmsnorm == fast_nvector::wrms_norm, "clone inherits the kernels");
   CHECK(y->ops->nvlinearcombination == fast_nvector::linear_combination, "clone inherits");
+  CHECK(y->ops->nvlinearsum == fast_nvector::linear_sum, "clone inherits");
+  CHECK(y->ops->nvscalevectorarray == nullptr, "fused ops stay off unless enabled");
+  N_VEnableFusedOps_Serial(x, SUNTRUE);
+  use_fast_nvector_ops(x);
+  CHECK(x->ops->nvscalevectorarray == fast_nvector::scale_vector_array, "fused: replaced");
   N_VDestroy(y), N_VDestroy(x), N_VDestroy(w), N_VDestroy(id);
   SUNContext_Free(&ctx);
   return pcsim_report("test_fast_nvector");

@@ -4,7 +4,8 @@ until the first shift, and a non-periodic busbar is refused. Without absorbing l
 accuracy against the whole busbar is a few per cent in the contact-force SD (waves reflected
 by the window's ends). With them (the default) the result converges with the window length:
 the window then stands for a busbar without end reflections, which the whole, lightly damped
-finite busbar is not (its own SD changes by 1-3 % with its length, measured below).
+finite busbar is not: its own SD changes by a few per cent with its length (measured below),
+the scale of the window's difference from it quoted in the README.
 """
 
 import numpy as np
@@ -98,6 +99,20 @@ def test_absorbing_layers_keep_the_mean_and_cost_less(window_lengths):
         assert a.stats["scheduled_events"] == b.stats["scheduled_events"] > 20
         # quiet window ends: the restarts after the shifts need fewer steps (measured 0.6x)
         assert a.stats["steps"] < 0.85 * b.stats["steps"]
+
+
+def test_the_whole_busbar_reverberates(request):
+    """Why a window cannot match a whole busbar closely on this lightly damped default: the
+    whole busbar's contact-force SD over t = 3-8 s depends on where its far ends are (waves
+    reflected there come back). Measured: 200 m 7.474 N, 300 m 7.690 N (2.9 %)."""
+    cfg = load_config(request.config.rootpath / "examples" / "oscillator_multispan.toml")
+    base = cfg.with_overrides({"busbar.probes": [], "simulation.t_end": 8.0})
+    sd = []
+    for n in (20, 30):
+        r = pcsim.simulate(base.with_overrides({"busbar.n_spans": n}))
+        assert r.ok, r.message
+        sd.append(_force_stats(r, 3.0)[1])
+    assert abs(sd[1] / sd[0] - 1) > 0.01
 
 
 def test_layers_must_leave_room_for_the_load(request):

@@ -72,12 +72,49 @@ int linear_combination(int nvec, double* c, N_Vector* X, N_Vector z) {
   return 0;
 }
 
+void linear_sum(double a, N_Vector x, double b, N_Vector y, N_Vector z) {
+  const sunindextype n = NV_LENGTH_S(z);
+  const double *xd = NV_DATA_S(x), *yd = NV_DATA_S(y);
+  double* zd = NV_DATA_S(z);
+  for (sunindextype i = 0; i < n; ++i) zd[i] = a * xd[i] + b * yd[i];
+}
+
+void scale(double c, N_Vector x, N_Vector z) {
+  const sunindextype n = NV_LENGTH_S(z);
+  const double* xd = NV_DATA_S(x);
+  double* zd = NV_DATA_S(z);
+  for (sunindextype i = 0; i < n; ++i) zd[i] = c * xd[i];
+}
+
+void constant(double c, N_Vector z) {
+  const sunindextype n = NV_LENGTH_S(z);
+  double* zd = NV_DATA_S(z);
+  for (sunindextype i = 0; i < n; ++i) zd[i] = c;
+}
+
+int linear_sum_vector_array(int nvec, double a, N_Vector* X, double b, N_Vector* Y,
+                            N_Vector* Z) {
+  for (int k = 0; k < nvec; ++k) linear_sum(a, X[k], b, Y[k], Z[k]);
+  return 0;
+}
+
+int scale_vector_array(int nvec, double* c, N_Vector* X, N_Vector* Z) {
+  for (int k = 0; k < nvec; ++k) scale(c[k], X[k], Z[k]);
+  return 0;
+}
+
 }  // namespace fast_nvector
 
 void use_fast_nvector_ops(N_Vector v) {
   v->ops->nvwrmsnorm = fast_nvector::wrms_norm;
   v->ops->nvwrmsnormmask = fast_nvector::wrms_norm_mask;
   v->ops->nvlinearcombination = fast_nvector::linear_combination;
+  v->ops->nvlinearsum = fast_nvector::linear_sum;
+  v->ops->nvscale = fast_nvector::scale;
+  v->ops->nvconst = fast_nvector::constant;
+  if (v->ops->nvlinearsumvectorarray)  // fused operations enabled
+    v->ops->nvlinearsumvectorarray = fast_nvector::linear_sum_vector_array;
+  if (v->ops->nvscalevectorarray) v->ops->nvscalevectorarray = fast_nvector::scale_vector_array;
 }
 
 }  // namespace pcsim

@@ -552,11 +552,13 @@ Result Integrator::run(const ProgressFn& progress) {
   try {
     check(SUNContext_Create(nullptr, &s.ctx), "SUNContext_Create");
     s.y = N_VNew_Serial(n, s.ctx);
-    s.yp = N_VNew_Serial(n, s.ctx);
-    s.id = N_VNew_Serial(n, s.ctx);
-    // fused vector operations: IDA's predictor and history updates in one pass over memory
+    // fused vector operations: IDA's predictor and history updates in one pass over memory;
+    // every vector of the run is a clone of y, so all use the same kernels (IDA dispatches
+    // on the output vector: y' returned through a plain serial vector took the slow path)
     N_VEnableFusedOps_Serial(s.y, SUNTRUE);
     use_fast_nvector_ops(s.y);
+    s.yp = N_VClone(s.y);
+    s.id = N_VClone(s.y);
     std::memcpy(N_VGetArrayPointer(s.id), ids.data(), sizeof(double) * n);
     s.A = SUNSparseMatrix(n, n, model_.pattern().nnz(), CSC_MAT, s.ctx);
     copy_pattern(model_.pattern(), s.A);
@@ -600,7 +602,7 @@ Result Integrator::run(const ProgressFn& progress) {
     if (!s.ida) throw std::runtime_error("IDACreate failed");
     check(IDASetErrHandlerFn(s.ida, error_cb, &ctx), "IDASetErrHandlerFn");
     check(IDAInit(s.ida, residual_cb, t_first, s.y, s.yp), "IDAInit");
-    s.atol = N_VNew_Serial(n, s.ctx);
+    s.atol = N_VClone(s.y);
     const std::vector<int> kinds = model_.unknown_kinds();
     double* av = N_VGetArrayPointer(s.atol);
     for (Index i = 0; i < n; ++i)

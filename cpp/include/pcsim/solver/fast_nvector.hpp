@@ -1,9 +1,11 @@
 #pragma once
 // Faster serial N_Vector kernels for IDA's hottest operations. SUNDIALS' serial weighted
-// norms sum in one dependent chain (one add per FP-add latency) and its linear combination
-// of more than two vectors makes one pass over memory per vector; on the busbar models these
-// two were a third of the run time. The replacements compute the same quantities (sums
-// reordered: equal to round-off) in one pass with independent partial sums.
+// norms sum in one dependent chain (one add per FP-add latency), its linear combination of
+// more than two vectors makes one pass over memory per vector, and Debian's build of its
+// linear sums and scalings is not vectorised (14-20 instructions per entry, measured with
+// callgrind); on the busbar models these were over half of the run time. The replacements
+// compute the same quantities (sums reordered: equal to round-off) in one vectorisable
+// pass.
 #include <sundials/sundials_nvector.h>
 
 namespace pcsim {
@@ -16,6 +18,12 @@ namespace fast_nvector {
 double wrms_norm(N_Vector x, N_Vector w);
 double wrms_norm_mask(N_Vector x, N_Vector w, N_Vector id);
 int linear_combination(int nvec, double* c, N_Vector* X, N_Vector z);
+void linear_sum(double a, N_Vector x, double b, N_Vector y, N_Vector z);
+void scale(double c, N_Vector x, N_Vector z);
+void constant(double c, N_Vector z);
+int linear_sum_vector_array(int nvec, double a, N_Vector* X, double b, N_Vector* Y,
+                            N_Vector* Z);
+int scale_vector_array(int nvec, double* c, N_Vector* X, N_Vector* Z);
 }  // namespace fast_nvector
 
 }  // namespace pcsim
