@@ -2,8 +2,8 @@
 """Benchmark: the four-speed study (examples/four_speeds.toml) end to end.
 
 Prints the study's wall time (running the cases, then evaluation, plots and report) and,
-per case, the simulated time, the run's wall time and its real-time factor (wall time /
-simulated time; < 1 is faster than real time). Nothing here asserts on a timing.
+per case, the simulated time, the run's wall time and its real-time factor (simulated
+time / wall time, as everywhere in pcsim; > 1 is faster than real time). Nothing here asserts on a timing.
 
     PYTHONPATH=build/python python benchmarks/bench_study.py [--workers 2] [--seeds 1]
         [--config examples/four_speeds.toml] [--out DIR] [--json bench_study.json]
@@ -54,7 +54,7 @@ def main() -> int:
             t, _, _ = read_results(os.path.join(out, r["results_file"]))
             sim = float(t[-1] - t[0])
             rows.append({"id": r["id"], "status": r["status"], "simulated_s": sim,
-                         "wall_s": r["wall_time_s"], "rtf": r["wall_time_s"] / sim,
+                         "wall_s": r["wall_time_s"], "rtf": sim / r["wall_time_s"],
                          "steps": r["steps"]})
     workers = args.workers or study.params["workers"]
     print(f"pcsim study benchmark: {args.config}")
@@ -67,7 +67,7 @@ def main() -> int:
     sim_sum = sum(r["simulated_s"] for r in rows)
     wall_sum = sum(r["wall_s"] for r in rows)
     print(f"\n{len(rows)} cases: {sim_sum:.1f} s simulated, {wall_sum:.1f} s of run wall time "
-          f"(mean RTF {wall_sum / sim_sum:.3f})")
+          f"(real-time factor {sim_sum / wall_sum:.3g})")
     print(f"study wall time: {total:.1f} s (running {res['wall_s']:.1f} s, evaluation, "
           f"plots and report {total - res['wall_s']:.1f} s); parallel speed-up "
           f"{wall_sum / res['wall_s']:.2f} on {workers} worker(s)")

@@ -136,3 +136,13 @@ def test_non_periodic_busbar_is_refused():
     p.window = w
     with pytest.raises(ValueError, match="periodic"):
         _core.Model().add_busbar("b", p)
+
+
+def test_the_10km_window_example_runs(request):
+    cfg = load_config(request.config.rootpath / "examples" / "oscillator_10km_window.toml")
+    r = pcsim.simulate(cfg.with_overrides({"simulation.t_end": 6.0}))
+    assert r.ok, r.message
+    assert r.stats["n_unknowns"] == 2 * (14 * 40 * 2) + 4  # the window's dofs, not 10 km's
+    assert r.stats["scheduled_events"] >= 5  # shifted along the line
+    f = r.signals["contact_force"][r.time > 0.5]
+    assert f.min() > 0 and abs(f.mean() / 58.68 - 1) < 0.05
