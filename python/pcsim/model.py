@@ -256,9 +256,11 @@ def moving_start_state(model: _core.Model, y_rest: np.ndarray, speed: float) -> 
 
 
 def static_contact_force(cfg: Any, preload: float, x0: float | None = None,
-                         **kw: Any) -> tuple[float, np.ndarray]:
+                         guess: np.ndarray | None = None, **kw: Any) -> tuple[float, np.ndarray]:
     """Contact force (N) at the static equilibrium of pantograph + busbar (+ car, at rest)
-    for a spring preload, with the strip at `x0` (default load.x0), and that state."""
+    for a spring preload, with the strip at `x0` (default load.x0), and that state. Newton
+    starts from `guess` (an equilibrium of the same model for a nearby preload) if given,
+    else from the assembly configuration."""
     if x0 is not None:
         v = {k: dict(sec) for k, sec in _values(cfg).items()}
         v["load"]["x0"] = float(x0)
@@ -267,7 +269,8 @@ def static_contact_force(cfg: Any, preload: float, x0: float | None = None,
     model.finalize()
     integ = _core.Integrator(model, solver_options(cfg))
     try:
-        y, _ = integ.solve_static(model, 0.0, model.initial_guess())
+        start = model.initial_guess() if guess is None else guess
+        y, _ = integ.solve_static(model, 0.0, start)
     except RuntimeError as exc:
         raise RuntimeError(f"pantograph static equilibrium (spring preload {preload:.6g} N): "
                            f"{exc}") from None
@@ -299,12 +302,15 @@ def calibrate_preload(cfg: Any, tol: float = 1e-4, max_iter: int = 20, **kw: Any
     target = v["pantograph"]["static_contact_force"]
     xs = calibration_positions(cfg)
     solves = 0
+    guesses: dict[int, np.ndarray] = {}  # the last equilibrium at each position
 
     def mean_force(p):
         nonlocal solves
         forces, state = [], None
         for k, x in enumerate(xs):
-            f, y = static_contact_force(cfg, p, x0=x, **kw)
+            # warm start: the equilibrium for the previous preload is a few Newton steps away
+            f, y = static_contact_force(cfg, p, x0=x, guess=guesses.get(k), **kw)
+            guesses[k] = y
             solves += 1
             forces.append(f)
             if k == 0:
