@@ -31,6 +31,7 @@ py::dict stats_dict(const SolverStats& s) {
   d["klu_symbolic"] = s.klu_symbolic;
   d["klu_numeric"] = s.klu_numeric;
   d["klu_pivoting"] = s.klu_pivoting;
+  d["lu_nnz"] = s.lu_nnz;
   d["root_returns"] = s.root_returns;
   d["reinits"] = s.reinits;
   d["scheduled_events"] = s.scheduled_events;

@@ -129,6 +129,9 @@ PenaltyContact::PenaltyContact(std::string name, const Busbar& beam, const Conta
     throw std::invalid_argument("contact: stiffness must be > 0");
   if (!finite_nonneg(p_.damping)) throw std::invalid_argument("contact: damping must be >= 0");
   if (!std::isfinite(p_.gap0)) throw std::invalid_argument("contact: gap0 must be finite");
+  ContactPoint cp;
+  body_.contact_structure(cp);
+  force_unknown_ = cp.rows.size() > 1 || cp.cols.size() > 2;
   // the body's unknowns may move when the model assigns offsets: read the structure lazily
 }
 
@@ -164,6 +167,73 @@ PenaltyContact::State PenaltyContact::evaluate(double t, const double* y) const 
 }
 
 void PenaltyContact::pattern(PatternBuilder& pb) const {
+  if (!force_unknown_) return pattern_direct(pb);
+  ContactPoint cp;
+  body_.contact_structure(cp);
+  current_ = cp;  // offsets are final once the pattern is built
+  const Index lam = offset();
+  pb.add(lam, lam);
+  for (Index c : cp.cols) pb.add(lam, c);
+  for (Index r : cp.rows) {
+    pb.add(r, lam);
+    for (Index c : cp.cols) pb.add(r, c);  // moment arms: lambda d gen / d q
+  }
+  for (Index d = 0; d < 2 * beam_.n_nodes(); ++d) {
+    const Index ky = beam_.y_index(d), kv = beam_.v_index(d);
+    if (ky < 0) continue;
+    pb.add(lam, ky);
+    pb.add(lam, kv);
+    pb.add(kv, lam);
+  }
+}
+
+void PenaltyContact::residual(double t, const double* y, const double*, double* r) const {
+  if (!force_unknown_) return residual_direct(t, y, r);
+  const State s = evaluate(t, y);
+  const Index lam = offset();
+  const double f = y[lam];
+  r[lam] += f - s.force;
+  if (!s.on_beam) return;
+  for (size_t k = 0; k < s.body->rows.size(); ++k) r[s.body->rows[k]] += f * s.body->gen[k];
+  for (int i = 0; i < 4; ++i) {
+    const Index kv = beam_.v_index(2 * s.element + i);
+    if (kv >= 0) r[kv] -= f * s.N[i];
+  }
+}
+
+void PenaltyContact::jacobian(double t, const double* y, const double*, double,
+                              JacobianSink& J) const {
+  if (!force_unknown_) return jacobian_direct(t, y, J);
+  const State s = evaluate(t, y);
+  const Index lam = offset();
+  const double f = y[lam];
+  J.add(lam, lam, 1.0);
+  const ContactPoint& b = *s.body;
+  const size_t nb = b.cols.size();
+  if (s.on_beam) {
+    for (size_t q = 0; q < b.rows.size(); ++q) {
+      J.add(b.rows[q], lam, b.gen[q]);
+      for (size_t j = 0; j < nb; ++j)
+        if (b.dgen[q * nb + j] != 0.0) J.add(b.rows[q], b.cols[j], f * b.dgen[q * nb + j]);
+    }
+    for (int i = 0; i < 4; ++i) {
+      const Index kv = beam_.v_index(2 * s.element + i);
+      if (kv >= 0) J.add(kv, lam, -s.N[i]);
+    }
+  }
+  if (!s.active_jacobian) return;
+  // -dF/d(unknown) on the lambda row, for the body's and the element's unknowns
+  const double k = p_.stiffness, c = p_.damping, v = body_.contact_speed();
+  for (size_t j = 0; j < nb; ++j) J.add(lam, b.cols[j], -(k * b.dpos[j] + c * b.dvel[j]));
+  for (int i = 0; i < 4; ++i) {
+    const Index ky = beam_.y_index(2 * s.element + i);
+    if (ky < 0) continue;
+    J.add(lam, ky, k * s.N[i] + c * v * s.dN[i]);
+    J.add(lam, beam_.v_index(2 * s.element + i), c * s.N[i]);
+  }
+}
+
+void PenaltyContact::pattern_direct(PatternBuilder& pb) const {
   ContactPoint cp;
   body_.contact_structure(cp);
   current_ = cp;  // offsets are final once the pattern is built
@@ -181,7 +251,7 @@ void PenaltyContact::pattern(PatternBuilder& pb) const {
   // beam-beam couplings stay inside one element: already in the beam's own pattern.
 }
 
-void PenaltyContact::residual(double t, const double* y, const double*, double* r) const {
+void PenaltyContact::residual_direct(double t, const double* y, double* r) const {
   const State s = evaluate(t, y);
   if (!s.active) return;
   for (size_t k = 0; k < s.body->rows.size(); ++k) r[s.body->rows[k]] += s.force * s.body->gen[k];
@@ -191,8 +261,7 @@ void PenaltyContact::residual(double t, const double* y, const double*, double* 
   }
 }
 
-void PenaltyContact::jacobian(double t, const double* y, const double*, double,
-                              JacobianSink& J) const {
+void PenaltyContact::jacobian_direct(double t, const double* y, JacobianSink& J) const {
   const State s = evaluate(t, y);
   if (!s.active_jacobian) return;
   const double k = p_.stiffness, c = p_.damping, v = body_.contact_speed();

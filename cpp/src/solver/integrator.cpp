@@ -201,6 +201,7 @@ int klu_setup(SUNLinearSolver S, SUNMatrix A) {
       if (!k->numeric) flag = SUNLS_PACKAGE_FAIL_REC;
     }
     k->stats->klu_numeric++;
+    if (k->numeric) k->stats->lu_nnz = k->numeric->lnz + k->numeric->unz;
   }
   k->last_flag = flag;
   k->stats->wall_linear_setup += seconds_since(t0);

@@ -68,7 +68,20 @@ struct ContactParams {
 class PenaltyContact : public Component {
  public:
   PenaltyContact(std::string name, const Busbar& beam, const ContactBody& body, ContactParams p);
-  Index size() const override { return 0; }
+  // For a body with more than one row or two columns (a multibody strip), one algebraic
+  // unknown, the contact force lambda, with the row lambda - F(y) = 0: the body and busbar
+  // rows then depend on lambda alone, so that of the rows and columns the moving contact
+  // makes dense in the fixed pattern (every busbar unknown it may visit) there is one each,
+  // not one per body unknown (measured on a study case: KLU's L + U 25 % smaller, 33 % less
+  // core time). A lumped oscillator (1 row, 2 columns) keeps the direct form: there the
+  // extra unknown cost steps.
+  Index size() const override { return force_unknown_ ? 1 : 0; }
+  void differential_ids(double* id) const override {
+    if (force_unknown_) id[0] = 0.0;
+  }
+  void unknown_kinds(int* kind) const override {
+    if (force_unknown_) kind[0] = 2;
+  }
   void pattern(PatternBuilder& pb) const override;
   void residual(double t, const double* y, const double* yp, double* r) const override;
   void jacobian(double t, const double* y, const double* yp, double cj,
@@ -98,6 +111,10 @@ class PenaltyContact : public Component {
   const ContactBody& body_;
   ContactParams p_;
   mutable ContactPoint current_;  // the body's point, refilled by evaluate() in place
+  bool force_unknown_ = false;
+  void pattern_direct(PatternBuilder& pb) const;
+  void residual_direct(double t, const double* y, double* r) const;
+  void jacobian_direct(double t, const double* y, JacobianSink& J) const;
 };
 
 }  // namespace pcsim

@@ -55,6 +55,7 @@ struct SolverStats {
   double wall_total = 0, wall_residual = 0, wall_jacobian = 0, wall_linear_setup = 0,
          wall_linear_solve = 0, wall_static = 0;
   Index n_unknowns = 0, jacobian_nnz = 0;
+  Index lu_nnz = 0;  // nonzeros of KLU's L + U (last factorization): the cost of a solve
 };
 
 struct Event {
