@@ -22,7 +22,10 @@ struct Built {
   PenaltyContact* contact = nullptr;
 };
 
-static void build(Built& b, double speed, BeamEnd left, BeamEnd right, bool rigid) {
+// window > 0: the busbar is a window starting `window` m down the line, with absorbing
+// layers of one span at both ends, both active (the window is away from the line's ends).
+static void build(Built& b, double speed, BeamEnd left, BeamEnd right, bool rigid,
+                  double window = 0) {
   BusbarParams p;
   const int spans = 3, per = 3;
   const double span = 1.2;
@@ -44,6 +47,16 @@ static void build(Built& b, double speed, BeamEnd left, BeamEnd right, bool rigi
     p.supports.push_back(sp);
   }
   p.probes = {0.5, 1.7};
+  if (window > 0) {
+    p.window.enabled = true;
+    p.window.speed = speed;
+    p.window.start = window;
+    p.window.shift_length = span;
+    p.window.lag = span;
+    p.window.max_shifts = 5;
+    p.window.sponge_back = p.window.sponge_front = span;
+    p.window.sponge_damping = 200;
+  }
   b.beam = &b.model.add<Busbar>("busbar", p);
   OscillatorParams o;
   o.masses = {6.0, 4.5};
@@ -62,12 +75,14 @@ static void build(Built& b, double speed, BeamEnd left, BeamEnd right, bool rigi
 
 int main() {
   const double speed = 22.0;
-  for (int variant = 0; variant < 3; ++variant) {
+  for (int variant = 0; variant < 4; ++variant) {
     Built b;
-    const BeamEnd ends[3][2] = {{BeamEnd::Free, BeamEnd::Free},
+    const BeamEnd ends[4][2] = {{BeamEnd::Free, BeamEnd::Free},
                                 {BeamEnd::Pinned, BeamEnd::Clamped},
-                                {BeamEnd::Clamped, BeamEnd::Pinned}};
-    build(b, speed, ends[variant][0], ends[variant][1], variant == 2);
+                                {BeamEnd::Clamped, BeamEnd::Pinned},
+                                {BeamEnd::Pinned, BeamEnd::Pinned}};
+    const double start = variant == 3 ? 1.2 : 0.0;  // variant 3: a window with its layers
+    build(b, speed, ends[variant][0], ends[variant][1], variant == 2, start);
     const Model& m = b.model;
     std::mt19937 rng(42 + variant);
     std::uniform_real_distribution<double> U(-1, 1);
@@ -78,7 +93,7 @@ int main() {
     const double node = b.beam->params().node_x[4];
     const double xs[] = {0.73, node - 1e-9, node, node + 1e-9, 2.9};
     for (double xc : xs) {
-      const double t = xc / speed;
+      const double t = (xc + start) / speed;  // xc in the busbar's (window's) coordinates
       for (double pen : {2e-4, -2e-4}) {  // pressing / separated
         // set the head so that the penetration is exactly `pen`
         const Index ip = b.osc->offset() + 1;  // the head: the second mass's position

@@ -182,15 +182,13 @@ void Busbar::linear_part(Triplets& a0, Triplets& a1) const {
   const double a = p_.rayleigh_alpha, b = p_.rayleigh_beta;
   for (Index e = 0; e < n_elements(); ++e) {
     const double l = element_length(e), l2 = l * l;
-    const double k = EI / (l2 * l), mm = m * l / 420.0;
+    const double k = EI / (l2 * l);
     const double Ke[4][4] = {{12 * k, 6 * l * k, -12 * k, 6 * l * k},
                              {6 * l * k, 4 * l2 * k, -6 * l * k, 2 * l2 * k},
                              {-12 * k, -6 * l * k, 12 * k, -6 * l * k},
                              {6 * l * k, 2 * l2 * k, -6 * l * k, 4 * l2 * k}};
-    const double Me[4][4] = {{156 * mm, 22 * l * mm, 54 * mm, -13 * l * mm},
-                             {22 * l * mm, 4 * l2 * mm, 13 * l * mm, -3 * l2 * mm},
-                             {54 * mm, 13 * l * mm, 156 * mm, -22 * l * mm},
-                             {-13 * l * mm, -3 * l2 * mm, -22 * l * mm, 4 * l2 * mm}};
+    double Me[4][4];
+    element_mass(m, l, Me);
     const Index dofs[4] = {2 * e, 2 * e + 1, 2 * e + 2, 2 * e + 3};
     for (int i = 0; i < 4; ++i) {
       const Index ri = v_index(dofs[i]);
