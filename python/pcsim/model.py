@@ -67,9 +67,8 @@ def _busbar_params(b: Mapping[str, Any], load: Mapping[str, Any] | None = None
         win.x0, win.speed = load["x0"], load["speed"]
         win.start, win.shift_length, win.lag = start, shift, lag * span
         win.max_shifts = max(0, int(np.floor((total - w * span - start) / shift + 1e-9)))
-        sp = b.get("window_sponge_spans", 0) * span
-        win.sponge_back = win.sponge_front = sp
-        win.sponge_damping = b.get("window_sponge_damping", 0.0) if sp > 0 else 0.0
+        win.sponge_back = win.sponge_front = b["window_sponge_spans"] * span
+        win.sponge_damping = b["window_sponge_damping"]
         p.window = win
     p.node_x = busbar_nodes({**b, "n_spans": n_spans}).tolist()
     p.EI = b["EI"]

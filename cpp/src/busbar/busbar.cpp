@@ -116,59 +116,53 @@ void Busbar::setup_sponges() {
   for (Index e = 0; e < n_elements(); ++e) {
     // ramp at the element's midpoint; the layers move with the window
     const double xm = 0.5 * (p_.node_x[e] + p_.node_x[e + 1]);
+    SpongeElement s{e, false, {}};
+    double r = 0;
     if (w.sponge_back > 0 && xm < x_lo + w.sponge_back) {
-      const double r = (x_lo + w.sponge_back - xm) / w.sponge_back;
-      sponge_.push_back({e, w.sponge_damping * r * r, false});
+      r = (x_lo + w.sponge_back - xm) / w.sponge_back;
     } else if (w.sponge_front > 0 && xm > x_hi - w.sponge_front) {
-      const double r = (xm - (x_hi - w.sponge_front)) / w.sponge_front;
-      sponge_.push_back({e, w.sponge_damping * r * r, true});
+      r = (xm - (x_hi - w.sponge_front)) / w.sponge_front;
+      s.front = true;
+    } else {
+      continue;
     }
+    element_mass(p_.mass_per_length, element_length(e), s.C);
+    for (auto& row : s.C)
+      for (double& c : row) c *= w.sponge_damping * r * r;
+    sponge_.push_back(s);
   }
 }
 
-bool Busbar::sponge_active(bool front) const {
+template <class F>
+void Busbar::for_each_active_sponge(F&& f) const {
   // a layer absorbs only where the window's end is not the busbar's own end
-  return front ? shifts_ < p_.window.max_shifts : origin_ > 0;
+  const bool back_on = origin_ > 0, front_on = shifts_ < p_.window.max_shifts;
+  for (const auto& s : sponge_) {
+    if (!(s.front ? front_on : back_on)) continue;
+    Index v[4];
+    for (int i = 0; i < 4; ++i) v[i] = v_index(2 * s.element + i);
+    f(v, s.C);
+  }
 }
 
 void Busbar::residual(double, const double* y, const double*, double* r) const {
-  if (sponge_.empty()) return;
-  const bool back_on = sponge_active(false), front_on = sponge_active(true);
-  double Me[4][4];
-  for (const auto& s : sponge_) {
-    if (!(s.front ? front_on : back_on)) continue;
-    element_mass(p_.mass_per_length, element_length(s.element), Me);
-    Index rows[4], cols[4];
+  for_each_active_sponge([&](const Index* v, const double (*C)[4]) {
     for (int i = 0; i < 4; ++i) {
-      rows[i] = v_index(2 * s.element + i);
-      cols[i] = rows[i];
-    }
-    for (int i = 0; i < 4; ++i) {
-      if (rows[i] < 0) continue;
+      if (v[i] < 0) continue;
       double f = 0;
       for (int j = 0; j < 4; ++j)
-        if (cols[j] >= 0) f += Me[i][j] * y[cols[j]];
-      r[rows[i]] += s.alpha * f;
+        if (v[j] >= 0) f += C[i][j] * y[v[j]];
+      r[v[i]] += f;
     }
-  }
+  });
 }
 
 void Busbar::jacobian(double, const double*, const double*, double, JacobianSink& J) const {
-  if (sponge_.empty()) return;
-  const bool back_on = sponge_active(false), front_on = sponge_active(true);
-  double Me[4][4];
-  for (const auto& s : sponge_) {
-    if (!(s.front ? front_on : back_on)) continue;
-    element_mass(p_.mass_per_length, element_length(s.element), Me);
-    for (int i = 0; i < 4; ++i) {
-      const Index ri = v_index(2 * s.element + i);
-      if (ri < 0) continue;
-      for (int j = 0; j < 4; ++j) {
-        const Index cj = v_index(2 * s.element + j);
-        if (cj >= 0) J.add(ri, cj, s.alpha * Me[i][j]);
-      }
-    }
-  }
+  for_each_active_sponge([&](const Index* v, const double (*C)[4]) {
+    for (int i = 0; i < 4; ++i)
+      for (int j = 0; j < 4; ++j)
+        if (v[i] >= 0 && v[j] >= 0) J.add(v[i], v[j], C[i][j]);
+  });
 }
 
 void Busbar::linear_part(Triplets& a0, Triplets& a1) const {

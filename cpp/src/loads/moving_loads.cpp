@@ -129,10 +129,11 @@ PenaltyContact::PenaltyContact(std::string name, const Busbar& beam, const Conta
     throw std::invalid_argument("contact: stiffness must be > 0");
   if (!finite_nonneg(p_.damping)) throw std::invalid_argument("contact: damping must be >= 0");
   if (!std::isfinite(p_.gap0)) throw std::invalid_argument("contact: gap0 must be finite");
+  // only the counts of rows and columns here: the body's unknowns may still move when the
+  // model assigns offsets, so the structure itself is read again in pattern()
   ContactPoint cp;
   body_.contact_structure(cp);
   force_unknown_ = cp.rows.size() > 1 || cp.cols.size() > 2;
-  // the body's unknowns may move when the model assigns offsets: read the structure lazily
 }
 
 PenaltyContact::State PenaltyContact::evaluate(double t, const double* y) const {

@@ -105,12 +105,14 @@ class Busbar : public Component {
   Index shift_nodes_ = 0;
   struct SpongeElement {
     Index element;
-    double alpha;  // 1/s
-    bool front;
+    bool front;      // in the layer ahead of the load (else behind it)
+    double C[4][4];  // N s/m: the layer's damping alpha(x) times the element's consistent mass
   };
   std::vector<SpongeElement> sponge_;
   void setup_sponges();
-  bool sponge_active(bool front) const;
+  // f(velocity unknowns of the element's 4 dofs (-1: fixed), C) for each layer element in force
+  template <class F>
+  void for_each_active_sponge(F&& f) const;
 };
 
 }  // namespace pcsim
