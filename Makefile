@@ -1,8 +1,15 @@
 # The README's commands. `make demo` and `make test` each install what is missing first.
-PY      ?= python3
+# Everything Python runs in a virtual environment ($(VENV)), made from Debian's own interpreter
+# where there is one: that interpreter is externally managed (PEP 668), so pip may not install
+# into it, and a venv keeps the project's packages apart from the system's on any machine.
+PYTHON  ?= $(shell [ -x /usr/bin/python3 ] && echo /usr/bin/python3 || echo python3)
+VENV    ?= .venv
+PY      := $(abspath $(VENV))/bin/python
 BUILD   ?= build
 JOBS    ?= 2
-APT_PKGS = libsundials-dev libeigen3-dev libsuitesparse-dev
+APT_PKGS = libsundials-dev libeigen3-dev libsuitesparse-dev python3 python3-dev python3-venv python3-pip
+PIP_PKGS = "scikit-build-core>=0.9" "pybind11>=2.11" "numpy>=1.22" "scipy>=1.9" pytest hypothesis \
+           matplotlib "dask[distributed]>=2023.1"
 SUDO    := $(shell [ "$$(id -u)" = 0 ] || echo sudo)
 
 .PHONY: deps build ctest install pytest test test-sanitize demo bench clean docs
@@ -12,11 +19,11 @@ deps:
 	@missing=""; for p in $(APT_PKGS); do dpkg -s $$p >/dev/null 2>&1 || missing="$$missing $$p"; done; \
 	command -v cmake >/dev/null 2>&1 || missing="$$missing cmake"; \
 	command -v g++ >/dev/null 2>&1 || missing="$$missing g++"; \
-	$(PY) -c "import venv" >/dev/null 2>&1 || missing="$$missing python3-venv"; \
 	if [ -n "$$missing" ]; then echo "apt-get install$$missing"; \
 	  $(SUDO) apt-get update -qq && DEBIAN_FRONTEND=noninteractive $(SUDO) apt-get install -y -qq $$missing; fi
+	@[ -x $(PY) ] || { echo "creating the virtual environment $(VENV) from $(PYTHON)"; $(PYTHON) -m venv $(VENV); }
 	@$(PY) -c "import scikit_build_core, pybind11, numpy, scipy, pytest, hypothesis, matplotlib, distributed" 2>/dev/null || \
-	  $(PY) -m pip install -q "scikit-build-core>=0.9" "pybind11>=2.11" numpy scipy pytest hypothesis matplotlib "dask[distributed]>=2023.1"
+	  { $(PY) -m pip install -q --upgrade pip && $(PY) -m pip install -q $(PIP_PKGS); }
 
 # Plain CMake route: core library, ctest executables, and the extension next to a copy of the
 # Python sources in $(BUILD)/python (PYTHONPATH=$(BUILD)/python python -c "import pcsim").
