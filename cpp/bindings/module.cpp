@@ -110,6 +110,14 @@ PYBIND11_MODULE(_core, m) {
       .def_readwrite("sponge_front", &BusbarWindow::sponge_front)
       .def_readwrite("sponge_damping", &BusbarWindow::sponge_damping);
 
+  py::class_<BracketLine>(m, "BracketLine")
+      .def(py::init<>())
+      .def_readwrite("x0", &BracketLine::x0)
+      .def_readwrite("dx", &BracketLine::dx)
+      .def_readwrite("y", &BracketLine::y)
+      .def("value", &BracketLine::value)
+      .def("slope", &BracketLine::slope);
+
   py::class_<BusbarParams>(m, "BusbarParams")
       .def(py::init<>())
       .def_readwrite("node_x", &BusbarParams::node_x)
@@ -121,7 +129,8 @@ PYBIND11_MODULE(_core, m) {
       .def_readwrite("right_end", &BusbarParams::right_end)
       .def_readwrite("supports", &BusbarParams::supports)
       .def_readwrite("probes", &BusbarParams::probes)
-      .def_readwrite("window", &BusbarParams::window);
+      .def_readwrite("window", &BusbarParams::window)
+      .def_readwrite("brackets", &BusbarParams::brackets);
 
   py::class_<OscillatorParams>(m, "OscillatorParams")
       .def(py::init<>())
@@ -147,6 +156,8 @@ PYBIND11_MODULE(_core, m) {
       .def_property_readonly("n_nodes", &Busbar::n_nodes)
       .def("y_index", &Busbar::y_index, "global index of nodal dof d = 2*node + {0: v, 1: theta}, -1 if fixed")
       .def("v_index", &Busbar::v_index)
+      .def("fixed_value", &Busbar::fixed_value,
+           "value of a fixed nodal dof d: 0, or its bracket's position/slope")
       .def_property_readonly("origin", &Busbar::origin)
       .def_property_readonly("shifts", &Busbar::shifts)
       .def("deflection", [](const Busbar& b, double x, const Vec& y) {

@@ -49,8 +49,11 @@ def busbar_nodes(b: Mapping[str, Any]) -> np.ndarray:
     return np.linspace(0.0, b["n_spans"] * b["span_length"], n + 1)
 
 
-def _busbar_params(b: Mapping[str, Any], load: Mapping[str, Any] | None = None
+def _busbar_params(b: Mapping[str, Any], load: Mapping[str, Any] | None = None,
+                   brackets: tuple[float, float, np.ndarray] | None = None
                    ) -> _core.BusbarParams:
+    """`brackets`: the bracket line (x0, dx, lateral positions) the busbar hangs on, see
+    bracket_line; None: brackets fixed in space."""
     p = _core.BusbarParams()
     n_spans = b["n_spans"]
     w = b.get("window_spans", 0)
@@ -89,6 +92,11 @@ def _busbar_params(b: Mapping[str, Any], load: Mapping[str, Any] | None = None
         supports.append(s)
     p.supports = supports
     p.probes = [float(x) for x in b["probes"]]
+    if brackets is not None:
+        line = _core.BracketLine()
+        line.x0, line.dx = float(brackets[0]), float(brackets[1])
+        line.y = [float(y) for y in brackets[2]]
+        p.brackets = line
     return p
 
 
@@ -118,6 +126,9 @@ def _add_pantograph(model: _core.Model, beam: Any, v: Mapping[str, Mapping[str, 
     return mbs, panto
 
 
+_PROFILE_MARGIN = 1.0  # m; assumed: more than any tire's static x shift or contact patch
+
+
 def track_profiles(v: Mapping[str, Mapping[str, Any]], x_car0: float, travel: float):
     """The sampled irregularity profiles per (surface, side) for the car's travel."""
     from . import irregularity as irr
@@ -143,8 +154,12 @@ def track_profiles(v: Mapping[str, Mapping[str, Any]], x_car0: float, travel: fl
     veh = v["vehicle"]
     tires = irr.monorail_tires(veh["bogie_distance"], veh["running_axle_distance"],
                                veh["guide_axle_distance"])
-    # a profile holds at least two of its longest wavelengths (the generator's resolution)
+    # a profile holds at least two of its longest wavelengths (the generator's resolution),
+    # and starts a whole number of samples behind the rearmost tire: beyond its ends a profile
+    # continues flat, a slope kink no tire may sit on (the static solve cycled on it)
     travel = max(travel, 2.0 / t["n_min"])
+    margin = t["dx"] * np.ceil(_PROFILE_MARGIN / t["dx"])
+    x_car0, travel = x_car0 - margin, travel + margin
     track = irr.generate_track(spectra, tires, travel=travel, dx=t["dx"], n_min=t["n_min"],
                                n_max=t["n_max"], seed=t["seed"], s0=x_car0, method=t["method"],
                                width_psd_ratio=t["width_psd_ratio"])
@@ -155,8 +170,57 @@ def track_profiles(v: Mapping[str, Mapping[str, Any]], x_car0: float, travel: fl
     return out
 
 
+def bracket_line(v: Mapping[str, Mapping[str, Any]], profiles) -> tuple[float, float, np.ndarray] | None:
+    """Lateral position of the busbar's insulator brackets along the line: the track beam's
+    lateral geometry at the busbar's height (vehicle.pantograph_z), or None when the busbar is
+    fixed in space (track_beam.busbar_mounting = 'fixed') or the track is smooth.
+
+    The beam's cross-section is rigid in its plane (0.85 m x 1.5 m of concrete), so the part
+    common to the left and right faces of a surface (generate_faces' alignment a(x) plus the
+    deterministic bow) is a displacement of the section, which carries the bolted brackets;
+    the width term (left minus right) is each face's own roughness and stays local. Between
+    the guiding (vehicle.guide_z) and stabilizing (vehicle.stabilizing_z) levels the section
+    moves as a rigid line: its lateral shift at the busbar's height is interpolated (or
+    extrapolated) linearly between the two surfaces' alignments. Outside the sampled
+    profiles the end values continue (the profiles cover the car's travel; the brackets
+    behind its start are flat)."""
+    if v["track_beam"]["busbar_mounting"] == "fixed" or profiles is None:
+        return None
+    veh = v["vehicle"]
+    dx = v["track"]["dx"]
+    lateral = [profiles[(s, side)] for s in ("guiding", "stabilizing") for side in ("left", "right")]
+    x0 = min(p.x0 for p in lateral)
+    x1 = max(p.x_end for p in lateral)
+    x = x0 + dx * np.arange(int(np.floor((x1 - x0) / dx + 1e-9)) + 1)
+
+    def alignment(surface):
+        faces = [profiles[(surface, side)] for side in ("left", "right")]
+        return 0.5 * sum(p.evaluate(np.clip(x, p.x0, p.x_end)) for p in faces)
+
+    z_g, z_s, z_b = veh["guide_z"], veh["stabilizing_z"], veh["pantograph_z"]
+    a_g, a_s = alignment("guiding"), alignment("stabilizing")
+    y = a_s + (a_g - a_s) * (z_b - z_s) / (z_g - z_s)
+    return float(x0), float(dx), y
+
+
+def _vehicle_start(v: Mapping[str, Mapping[str, Any]]) -> tuple[float, float]:
+    """Pantograph base x and car centre x at t = 0 (the strip at load.x0)."""
+    from .pantograph import geometry
+
+    geo = geometry(dict(v["pantograph"]))
+    x_base = v["load"]["x0"] - geo.S[0]
+    return x_base, x_base - v["vehicle"]["pantograph_x"] - v["vehicle"]["bogie_distance"] / 2
+
+
+def vehicle_track(v: Mapping[str, Mapping[str, Any]]):
+    """The irregularity profiles the car's tires read over the run, or None (smooth)."""
+    _, x_car0 = _vehicle_start(v)
+    travel = v["load"]["speed"] * end_time(Values(v)) + 1.0
+    return track_profiles(v, x_car0, travel)
+
+
 def _add_vehicle(model: _core.Model, beam: Any, v: Mapping[str, Mapping[str, Any]],
-                 preload: float | None = None, at_rest: bool = False, **kw: Any):
+                 profiles, preload: float | None = None, at_rest: bool = False, **kw: Any):
     """Car with the pantograph on its front bogie; the strip touches the busbar at load.x0.
     `at_rest`: the same model with zero speed (its static equilibrium is the start state of
     the moving one, see simulate)."""
@@ -169,10 +233,7 @@ def _add_vehicle(model: _core.Model, beam: Any, v: Mapping[str, Mapping[str, Any
     veh = v["vehicle"]
     geo = geometry(p)
     load = v["load"]
-    x_base = load["x0"] - geo.S[0]
-    x_car0 = x_base - veh["pantograph_x"] - veh["bogie_distance"] / 2
-    travel = load["speed"] * end_time(Values(v)) + 1.0
-    profiles = track_profiles(v, x_car0, travel)
+    x_base, x_car0 = _vehicle_start(v)
     mbs = model.add_multibody("car", [0.0, 0.0, -9.81])
     speed = 0.0 if at_rest else load["speed"]
     car = add_vehicle(_core, mbs, veh, x0=x_car0, speed=speed, profiles=profiles)
@@ -187,20 +248,28 @@ def _add_vehicle(model: _core.Model, beam: Any, v: Mapping[str, Mapping[str, Any
     return mbs, panto, car
 
 
+_RUN_TRACK = object()  # build_model's default: the track of the config's own run
+
+
 def build_model(cfg: Any, preload: float | None = None, at_rest: bool = False,
-                **kw: Any) -> _core.Model:
+                track: Any = _RUN_TRACK, **kw: Any) -> _core.Model:
     """The C++ model described by a validated configuration (not yet finalized). For the
     multibody pantograph, `preload` overrides pantograph.spring_preload; for the vehicle,
-    `at_rest` builds it with zero speed."""
+    `at_rest` builds it with zero speed, `track` gives its irregularity profiles (default: those
+    of the run, vehicle_track; the preload calibration places the car at other positions on
+    the same track)."""
     v = _values(cfg)
     model = _core.Model()
     load = v["load"]
+    if load["kind"] == "vehicle":
+        profiles = vehicle_track(v) if track is _RUN_TRACK else track
+        beam = model.add_busbar("busbar", _busbar_params(v["busbar"], load,
+                                                         bracket_line(v, profiles)))
+        _add_vehicle(model, beam, v, profiles, preload, at_rest=at_rest, **kw)
+        return model
     beam = model.add_busbar("busbar", _busbar_params(v["busbar"], load))
     if load["kind"] == "pantograph":
         _add_pantograph(model, beam, v, preload, **kw)
-        return model
-    if load["kind"] == "vehicle":
-        _add_vehicle(model, beam, v, preload, at_rest=at_rest, **kw)
         return model
     if load["kind"] == "moving_force":
         model.add_moving_force("load", beam, load["x0"], load["speed"], load["force"])
@@ -255,16 +324,21 @@ def moving_start_state(model: _core.Model, y_rest: np.ndarray, speed: float) -> 
 
 
 def static_contact_force(cfg: Any, preload: float, x0: float | None = None,
-                         guess: np.ndarray | None = None, **kw: Any) -> tuple[float, np.ndarray]:
+                         guess: np.ndarray | None = None, track: Any = _RUN_TRACK,
+                         **kw: Any) -> tuple[float, np.ndarray]:
     """Contact force (N) at the static equilibrium of pantograph + busbar (+ car, at rest)
     for a spring preload, with the strip at `x0` (default load.x0), and that state. Newton
     starts from `guess` (an equilibrium of the same model for a nearby preload) if given,
-    else from the assembly configuration."""
+    else from the assembly configuration. `track`: the car's irregularity profiles (default:
+    the run's, for the config's own load.x0; pass them when moving x0, so that the car stands
+    on the run's track and not on one generated for another start)."""
+    if track is _RUN_TRACK and _values(cfg)["load"]["kind"] == "vehicle":
+        track = vehicle_track(_values(cfg))
     if x0 is not None:
         v = {k: dict(sec) for k, sec in _values(cfg).items()}
         v["load"]["x0"] = float(x0)
         cfg = v
-    model = build_model(cfg, preload=preload, at_rest=True, **kw)
+    model = build_model(cfg, preload=preload, at_rest=True, track=track, **kw)
     model.finalize()
     integ = _core.Integrator(model, solver_options(cfg))
     try:
@@ -300,6 +374,7 @@ def calibrate_preload(cfg: Any, tol: float = 1e-4, max_iter: int = 20, **kw: Any
     v = _values(cfg)
     target = v["pantograph"]["static_contact_force"]
     xs = calibration_positions(cfg)
+    track = vehicle_track(v) if v["load"]["kind"] == "vehicle" else None
     solves = 0
     guesses: dict[int, np.ndarray] = {}  # the last equilibrium at each position
 
@@ -308,7 +383,7 @@ def calibrate_preload(cfg: Any, tol: float = 1e-4, max_iter: int = 20, **kw: Any
         forces, state = [], None
         for k, x in enumerate(xs):
             # warm start: the equilibrium for the previous preload is a few Newton steps away
-            f, y = static_contact_force(cfg, p, x0=x, guess=guesses.get(k), **kw)
+            f, y = static_contact_force(cfg, p, x0=x, guess=guesses.get(k), track=track, **kw)
             guesses[k] = y
             solves += 1
             forces.append(f)
@@ -325,7 +400,7 @@ def calibrate_preload(cfg: Any, tol: float = 1e-4, max_iter: int = 20, **kw: Any
     for _ in range(max_iter):
         if abs(f1 - target) < tol:
             return {"preload": p1, "contact_force": f1, "contact_force_x0": fx0,
-                    "positions": xs, "solves": solves, "state": y1}
+                    "positions": xs, "solves": solves, "state": y1, "track": track}
         if f1 == f0:
             break
         p0, f0, p1 = p1, f1, p1 + (target - f1) * (p1 - p0) / (f1 - f0)
@@ -347,6 +422,17 @@ def _output_info(cfg: Any) -> tuple[list[str], dict[str, str], dict[str, str]]:
             dict(zip(names, model.output_descriptions)))
 
 
+def _static_failure_hint(message: str) -> str:
+    """What to check, from the unknown the static solve's largest residual is at."""
+    if "body 'car_body'" in message or "_bogie'" in message:
+        return ("the car does not find its rest on the beam: check its supports and tires "
+                "(vehicle.*) and the track input (track.*, track_beam.*)")
+    if message.startswith("busbar") or " at busbar " in message:
+        return "check the busbar's supports and end conditions (busbar.*)"
+    return ("check the pantograph geometry (pantograph.knee, head_pivot, rod_base: a linkage "
+            "at a dead point has no equilibrium) and pantograph.static_contact_force")
+
+
 def simulate(cfg: Any, progress: Callable[[float, float], Any] | None = None,
              options: _core.SolverOptions | None = None) -> SimulationResult:
     """Run one simulation of a validated config. Failures come back as status 'failed' with
@@ -359,15 +445,13 @@ def simulate(cfg: Any, progress: Callable[[float, float], Any] | None = None,
         try:
             calib = calibrate_preload(cfg)
         except RuntimeError as exc:  # no static equilibrium: a failed run with the reason
-            hint = ("check the pantograph geometry (pantograph.knee, head_pivot, rod_base: a "
-                    "linkage at a dead point has no equilibrium), pantograph.static_contact_force, "
-                    "the supports of the car (vehicle.*) and the track roughness (track.*)")
+            hint = _static_failure_hint(str(exc))
             names, units, desc = _output_info(cfg)
             return SimulationResult(time=np.zeros(0), signals={n: np.zeros(0) for n in names},
                                     units=units, descriptions=desc, stats={}, status="failed",
                                     message=f"at t = 0 s: {exc}; {hint}",
                                     wall_time=_time.perf_counter() - t0)
-        model = build_model(cfg, preload=calib["preload"])
+        model = build_model(cfg, preload=calib["preload"], track=calib["track"])
         if v["load"]["kind"] == "vehicle":
             # start from the static equilibrium at rest, every body then moving at the speed
             # (steady forward motion): the driven joints make x' = v, which a static solve

@@ -13,6 +13,24 @@ void hermite(double xi, double l, std::array<double, 4>& N, std::array<double, 4
   dN = {(-6 * xi + 6 * x2) / l, 1 - 4 * xi + 3 * x2, (6 * xi - 6 * x2) / l, 3 * x2 - 2 * xi};
 }
 
+double BracketLine::value(double x) const {
+  if (y.empty()) return 0.0;
+  const double u = (x - x0) / dx;
+  if (!(u > 0)) return y.front();
+  const size_t k = static_cast<size_t>(u);
+  if (k + 1 >= y.size()) return y.back();
+  const double f = u - static_cast<double>(k);
+  return (1 - f) * y[k] + f * y[k + 1];
+}
+
+double BracketLine::slope(double x) const {
+  if (y.size() < 2) return 0.0;
+  const double u = (x - x0) / dx;
+  if (!(u > 0) || u >= static_cast<double>(y.size() - 1)) return 0.0;  // flat continuation
+  const size_t k = static_cast<size_t>(u);
+  return (y[k + 1] - y[k]) / dx;
+}
+
 namespace {
 std::string fmt(double v) {
   std::ostringstream s;
@@ -88,11 +106,66 @@ Busbar::Busbar(std::string name, BusbarParams p) : Component(std::move(name)), p
     }
     origin_ = w.start;
   }
+  const auto& bl = p_.brackets;
+  if (!bl.empty()) {
+    if (!(bl.dx > 0) || !std::isfinite(bl.dx) || !std::isfinite(bl.x0))
+      throw std::invalid_argument("busbar: bracket line needs a finite x0 and dx > 0");
+    for (double v : bl.y)
+      if (!std::isfinite(v)) throw std::invalid_argument("busbar: bracket line values must be finite");
+  }
   free_.assign(2 * nn, -1);
   for (Index d = 0; d < 2 * nn; ++d)
     if (!fixed[d]) free_[d] = n_free_++;
   if (n_free_ == 0) throw std::invalid_argument("busbar: every dof is fixed");
   setup_sponges();
+  update_brackets();
+}
+
+void Busbar::update_brackets() {
+  bracket_y_.assign(p_.supports.size(), 0.0);
+  bracket_slope_.assign(p_.supports.size(), 0.0);
+  fixed_value_.clear();
+  fixed_load_.clear();
+  if (p_.brackets.empty()) return;
+  for (size_t s = 0; s < p_.supports.size(); ++s) {
+    const double x = origin_ + p_.supports[s].x;
+    bracket_y_[s] = p_.brackets.value(x);
+    bracket_slope_[s] = p_.brackets.slope(x);
+  }
+  // fixed dofs (pinned/clamped ends, rigid supports) sit at their bracket
+  const Index nn = n_nodes();
+  fixed_value_.assign(2 * nn, 0.0);
+  bool any = false;
+  for (Index d = 0; d < 2 * nn; ++d) {
+    if (free_[d] >= 0) continue;
+    const double x = origin_ + p_.node_x[d / 2];
+    fixed_value_[d] = d % 2 == 0 ? p_.brackets.value(x) : p_.brackets.slope(x);
+    any = any || fixed_value_[d] != 0.0;
+  }
+  if (!any) return;
+  // their elastic forces on the free dofs, constant: the stiffness columns of the fixed dofs
+  fixed_load_.assign(n_free_, 0.0);
+  for (Index e = 0; e < n_elements(); ++e) {
+    double Ke[4][4];
+    element_stiffness(e, Ke);
+    for (int i = 0; i < 4; ++i) {
+      const Index fi = free_[2 * e + i];
+      if (fi < 0) continue;
+      for (int j = 0; j < 4; ++j)
+        if (free_[2 * e + j] < 0) fixed_load_[fi] -= Ke[i][j] * fixed_value_[2 * e + j];
+    }
+  }
+}
+
+void Busbar::element_stiffness(Index e, double Ke[4][4]) const {
+  const double l = element_length(e), l2 = l * l;
+  const double k = p_.EI / (l2 * l);
+  const double v[4][4] = {{12 * k, 6 * l * k, -12 * k, 6 * l * k},
+                          {6 * l * k, 4 * l2 * k, -6 * l * k, 2 * l2 * k},
+                          {-12 * k, -6 * l * k, 12 * k, -6 * l * k},
+                          {6 * l * k, 2 * l2 * k, -6 * l * k, 4 * l2 * k}};
+  for (int i = 0; i < 4; ++i)
+    for (int j = 0; j < 4; ++j) Ke[i][j] = v[i][j];
 }
 
 namespace {
@@ -146,6 +219,15 @@ void Busbar::for_each_active_sponge(F&& f) const {
 }
 
 void Busbar::residual(double, const double* y, const double*, double* r) const {
+  if (!p_.brackets.empty()) {  // the brackets' offsets: the support springs' other ends
+    for (size_t s = 0; s < p_.supports.size(); ++s) {
+      const Index node = support_node_[s];
+      const Index rv = v_index(2 * node), rt = v_index(2 * node + 1);
+      if (rv >= 0) r[rv] -= p_.supports[s].stiffness * bracket_y_[s];
+      if (rt >= 0) r[rt] -= p_.supports[s].rotational_stiffness * bracket_slope_[s];
+    }
+    for (size_t i = 0; i < fixed_load_.size(); ++i) r[offset() + n_free_ + i] -= fixed_load_[i];
+  }
   for_each_active_sponge([&](const Index* v, const double (*C)[4]) {
     for (int i = 0; i < 4; ++i) {
       if (v[i] < 0) continue;
@@ -172,17 +254,12 @@ void Busbar::linear_part(Triplets& a0, Triplets& a1) const {
     a1.add(oy + i, oy + i, 1.0);
     a0.add(oy + i, ov + i, -1.0);
   }
-  const double EI = p_.EI, m = p_.mass_per_length;
+  const double m = p_.mass_per_length;
   const double a = p_.rayleigh_alpha, b = p_.rayleigh_beta;
   for (Index e = 0; e < n_elements(); ++e) {
-    const double l = element_length(e), l2 = l * l;
-    const double k = EI / (l2 * l);
-    const double Ke[4][4] = {{12 * k, 6 * l * k, -12 * k, 6 * l * k},
-                             {6 * l * k, 4 * l2 * k, -6 * l * k, 2 * l2 * k},
-                             {-12 * k, -6 * l * k, 12 * k, -6 * l * k},
-                             {6 * l * k, 2 * l2 * k, -6 * l * k, 4 * l2 * k}};
-    double Me[4][4];
-    element_mass(m, l, Me);
+    double Ke[4][4], Me[4][4];
+    element_stiffness(e, Ke);
+    element_mass(m, element_length(e), Me);
     const Index dofs[4] = {2 * e, 2 * e + 1, 2 * e + 2, 2 * e + 3};
     for (int i = 0; i < 4; ++i) {
       const Index ri = v_index(dofs[i]);
@@ -212,8 +289,10 @@ void Busbar::linear_part(Triplets& a0, Triplets& a1) const {
 
 bool Busbar::locate(double x_line, Index& element, double& xi) const {
   const auto& nx = p_.node_x;
-  const double x = x_line - origin_;
-  if (!(x >= nx.front() && x <= nx.back())) return false;
+  double x = x_line - origin_;
+  const double tol = 1e-12 * (nx.back() - nx.front());
+  if (!(x >= nx.front() - tol && x <= nx.back() + tol)) return false;
+  x = std::min(std::max(x, nx.front()), nx.back());
   auto it = std::upper_bound(nx.begin(), nx.end(), x);
   element = std::min<Index>(static_cast<Index>(it - nx.begin()) - 1, n_elements() - 1);
   xi = (x - nx[element]) / element_length(element);
@@ -230,9 +309,19 @@ double Busbar::deflection(double x, const double* y) const {
   double w = 0;
   for (int i = 0; i < 4; ++i) {
     const Index k = y_index(2 * e + i);
-    if (k >= 0) w += N[i] * y[k];
+    w += N[i] * (k >= 0 ? y[k] : fixed_value(2 * e + i));
   }
   return w;
+}
+
+std::string Busbar::describe_unknown(Index local) const {
+  const bool vel = local >= n_free_;
+  const Index f = vel ? local - n_free_ : local;
+  for (Index d = 0; d < 2 * n_nodes(); ++d)
+    if (free_[d] == f)
+      return name() + (d % 2 == 0 ? " v" : " theta") + " at x = " +
+             fmt(origin_ + p_.node_x[d / 2]) + " m" + (vel ? " (momentum row)" : "");
+  return Component::describe_unknown(local);
 }
 
 std::vector<OutputInfo> Busbar::outputs() const {
@@ -259,7 +348,7 @@ double Busbar::next_event_time(double t) const {
 
 void Busbar::apply_event(double, double* y, double* yp) {
   // Re-index: node i of the new window is node i + shift_nodes_ of the old one; the busbar
-  // entering at the front is undeflected and at rest.
+  // entering at the front is at rest, on its brackets' line (undeflected by the load).
   const Index nn = n_nodes(), s = shift_nodes_;
   for (double* v : {y, yp}) {
     std::vector<double> old(v + offset(), v + offset() + size());
@@ -268,11 +357,17 @@ void Busbar::apply_event(double, double* y, double* yp) {
         if (free_[d] < 0) continue;
         const Index src = d + 2 * s;
         const Index k = half * n_free_ + free_[d];
-        v[offset() + k] = (src < 2 * nn && free_[src] >= 0) ? old[half * n_free_ + free_[src]] : 0.0;
+        double entering = 0.0;
+        if (half == 0 && v == y && !p_.brackets.empty()) {
+          const double xl = origin_ + p_.window.shift_length + p_.node_x[d / 2];
+          entering = d % 2 == 0 ? p_.brackets.value(xl) : p_.brackets.slope(xl);
+        }
+        v[offset() + k] = (src < 2 * nn && free_[src] >= 0) ? old[half * n_free_ + free_[src]] : entering;
       }
   }
   origin_ += p_.window.shift_length;
   shifts_++;
+  update_brackets();
 }
 
 }  // namespace pcsim

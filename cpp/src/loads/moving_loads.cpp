@@ -146,7 +146,12 @@ PenaltyContact::State PenaltyContact::evaluate(double t, const double* y) const 
     const double c = body_.contact_speed();
     for (int i = 0; i < 4; ++i) {
       const Index ky = beam_.y_index(2 * s.element + i);
-      if (ky < 0) continue;
+      if (ky < 0) {  // fixed dof: at its bracket (static), or zero
+        const double f = beam_.fixed_value(2 * s.element + i);
+        w += s.N[i] * f;
+        wdot += c * s.dN[i] * f;
+        continue;
+      }
       const Index kv = beam_.v_index(2 * s.element + i);
       w += s.N[i] * y[ky];
       // material derivative: the contact point moves along the beam

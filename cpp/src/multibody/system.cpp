@@ -822,6 +822,26 @@ int MultibodySystem::add_tire(const TireParams& t) {
   return static_cast<int>(tires_.size()) - 1;
 }
 
+std::string MultibodySystem::describe_unknown(Index local) const {
+  static const char* q_names[7] = {"x", "y", "z", "e0", "e1", "e2", "e3"};
+  static const char* u_names[6] = {"v_x", "v_y", "v_z", "w_x", "w_y", "w_z"};
+  for (int b = 0; b < n_bodies(); ++b) {
+    const Index k = local - block_[b];
+    if (k < 0 || k >= block_size(b)) continue;
+    const int nq = 7 + n_modes(b);
+    const std::string body = name() + " body '" + bodies_[b].name + "' ";
+    if (k < nq) return body + (k < 7 ? q_names[k] : "mode " + std::to_string(k - 7)) +
+                       " (kinematic row)";
+    const Index ku = k - nq;
+    return body + (ku < 6 ? u_names[ku] : "mode rate " + std::to_string(ku - 6)) +
+           " (momentum row)";
+  }
+  const Index c = local - n_block_;
+  if (c < 2 * n_constraints_) return name() + " constraint row " + std::to_string(c % n_constraints_);
+  return name() + " Euler-parameter normalisation of body " +
+         std::to_string(c - 2 * n_constraints_);
+}
+
 Index MultibodySystem::size() const { return n_block_ + 2 * n_constraints_ + n_bodies(); }
 
 void MultibodySystem::differential_ids(double* id) const {

@@ -418,9 +418,17 @@ int newton_static(const Model& model, const SolverOptions& opt, double t0,
       return it;
     }
   }
+  Index worst = 0;
+  for (Index i = 0; i < n; ++i)
+    if (std::abs(r[i]) > std::abs(r[worst])) worst = i;
+  std::string where = "row " + std::to_string(worst);
+  for (const auto& c : model.components())
+    if (worst >= c->offset() && worst < c->offset() + c->size())
+      where = c->describe_unknown(worst - c->offset());
   throw std::runtime_error("static equilibrium did not converge in " +
                            std::to_string(opt.static_max_iterations) +
-                           " Newton iterations (max residual " + num(rnorm(r)) + ")");
+                           " Newton iterations (max residual " + num(rnorm(r)) + ", at " +
+                           where + ")");
 }
 // Consistent y' (differential unknowns) and algebraic unknowns at (t, y): Newton on
 // F(t, y, y') = 0 in those unknowns, with dF/dy' in differential columns and dF/dy in algebraic

@@ -683,6 +683,34 @@ TRACK = Section(
 
 
 # ---------------------------------------------------------------------------
+# [track_beam]
+
+TRACK_BEAM = Section(
+    "track_beam",
+    "The track beam as the structure the car runs on and the busbar hangs on. The beam's "
+    "lateral geometry is the part common to the left and right faces of the guiding and "
+    "stabilizing surfaces ([track]: the random alignment and the span bow; the section is "
+    "rigid in its plane, so a common shift of both faces moves the whole section); the width "
+    "term between the faces is each face's own roughness. The busbar's insulator brackets "
+    "are bolted to the beam and follow its lateral geometry at the busbar's height "
+    "(vehicle.pantograph_z), interpolated between the guiding and stabilizing levels "
+    "(pcsim.model.bracket_line). Pinned or clamped busbar ends and rigid supports are pinned to "
+    "their brackets.",
+    (
+        Param("model", str, "-", default="rigid", choices=("rigid",), doc=(
+            "'rigid': the beam does not deflect under the car (its geometry is the track "
+            "input). Flexible girders are not built yet.")),
+        Param("busbar_mounting", str, "-", default="beam", choices=("beam", "fixed"), doc=(
+            "'beam': the brackets follow the beam's lateral geometry, as a busbar bolted to "
+            "the beam does (model notes 1); 'fixed': the brackets are fixed in space, the "
+            "beam's alignment then acts as an offset between bogie and busbar (pcsim before "
+            "0.2; for comparison only).")),
+    ),
+    active_when=("load.kind", "vehicle"),
+)
+
+
+# ---------------------------------------------------------------------------
 # [contact]
 
 CONTACT = Section(
@@ -742,4 +770,4 @@ LIMITS = Section(
 
 
 SCHEMA = Schema((SIMULATION, SOLVER, BUSBAR, LOAD, OSCILLATOR, PANTOGRAPH, VEHICLE, TRACK,
-                 CONTACT, OUTPUT, LIMITS))
+                 TRACK_BEAM, CONTACT, OUTPUT, LIMITS))

@@ -41,6 +41,19 @@ struct BusbarWindow {
   double sponge_damping = 0;                 // 1/s
 };
 
+// Lateral position of the insulator brackets' feet along the line: the busbar hangs on the
+// track beam, so where the beam's line deviates the brackets carry the busbar with it. Sampled
+// at x0 + k dx (line coordinates), linear between samples, the end values continued beyond
+// them; empty: the brackets are fixed in space. A support's spring and rotational spring act
+// between the busbar and its bracket: k (v - y_b(x_s)), k_r (theta - y_b'(x_s)).
+struct BracketLine {
+  double x0 = 0, dx = 1;      // m
+  std::vector<double> y;      // m
+  bool empty() const { return y.empty(); }
+  double value(double x) const;
+  double slope(double x) const;
+};
+
 struct BusbarParams {
   std::vector<double> node_x;  // m, strictly increasing mesh nodes
   double EI = 0;               // N m^2, lateral bending stiffness
@@ -51,6 +64,7 @@ struct BusbarParams {
   std::vector<BusbarSupport> supports;
   std::vector<double> probes;  // m, deflection outputs (NaN while outside a window)
   BusbarWindow window;
+  BracketLine brackets;
 };
 
 // Cubic Hermite shape functions on an element of length l at xi in [0, 1]:
@@ -71,6 +85,7 @@ class Busbar : public Component {
   void jacobian(double t, const double* y, const double* yp, double cj,
                 JacobianSink& J) const override;
   std::vector<OutputInfo> outputs() const override;
+  std::string describe_unknown(Index local) const override;
   double next_event_time(double t) const override;
   void apply_event(double t, double* y, double* yp) override;
   // Line position of the window's first node (0 without a window).
@@ -89,7 +104,13 @@ class Busbar : public Component {
   // (d = 2*node + {0: v, 1: theta}); -1 if the dof is fixed.
   Index y_index(Index d) const { return free_[d] < 0 ? -1 : offset() + free_[d]; }
   Index v_index(Index d) const { return free_[d] < 0 ? -1 : offset() + n_free_ + free_[d]; }
-  // Element containing x (clamped to the mesh) and the local coordinate xi; false off the beam.
+  // Value of a fixed nodal dof d: zero, or, where the busbar hangs on a bracket line, the
+  // bracket's lateral position (v) or slope (theta) at the node (a pinned end or a rigid
+  // support pinned to its bracket, not to a point in space).
+  double fixed_value(Index d) const { return fixed_value_.empty() ? 0.0 : fixed_value_[d]; }
+  // Element containing x and the local coordinate xi; false off the beam. A point within
+  // round-off (1e-12 of the length) of an end counts as at the end: an end time computed as
+  // length / speed may put the last point a few ulps past it.
   bool locate(double x, Index& element, double& xi) const;
   double element_length(Index e) const { return p_.node_x[e + 1] - p_.node_x[e]; }
   // Lateral deflection and slope at x from the state.
@@ -100,6 +121,11 @@ class Busbar : public Component {
   std::vector<Index> free_;  // nodal dof -> local free index or -1
   Index n_free_ = 0;
   std::vector<Index> support_node_;
+  std::vector<double> bracket_y_, bracket_slope_;  // per support, at the window's position
+  std::vector<double> fixed_value_;  // per nodal dof (empty without brackets)
+  std::vector<double> fixed_load_;   // per free velocity row: -K_ij fixed_value_j
+  void update_brackets();
+  void element_stiffness(Index e, double Ke[4][4]) const;
   double origin_ = 0;  // window position on the line
   long shifts_ = 0;
   Index shift_nodes_ = 0;

@@ -160,6 +160,7 @@ class MultibodySystem : public Component {
                 JacobianSink& J) const override;
   std::vector<OutputInfo> outputs() const override;
   void evaluate_outputs(double t, const double* y, const double* yp, double* out) const override;
+  std::string describe_unknown(Index local) const override;
 
   int n_bodies() const { return static_cast<int>(bodies_.size()); }
   int n_constraints() const { return n_constraints_; }

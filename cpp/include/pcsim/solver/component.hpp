@@ -59,6 +59,10 @@ class Component {
   // The integrator stops exactly there, applies it and restarts IDA.
   virtual double next_event_time(double /*t*/) const { return HUGE_VAL; }
   virtual void apply_event(double /*t*/, double* /*y*/, double* /*yp*/) {}
+  // What the owned unknown `local` (and its residual row) is, for messages.
+  virtual std::string describe_unknown(Index local) const {
+    return name() + " unknown " + std::to_string(local);
+  }
   // Named outputs sampled at output times.
   virtual std::vector<OutputInfo> outputs() const { return {}; }
   virtual void evaluate_outputs(double /*t*/, const double* /*y*/, const double* /*yp*/,
