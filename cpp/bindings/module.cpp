@@ -12,6 +12,7 @@
 #include "pcsim/multibody/system.hpp"
 #include "pcsim/solver/integrator.hpp"
 #include "pcsim/tire/ua_tire.hpp"
+#include "pcsim/track/girders.hpp"
 
 namespace py = pybind11;
 using namespace pcsim;
@@ -163,6 +164,14 @@ PYBIND11_MODULE(_core, m) {
       .def("deflection", [](const Busbar& b, double x, const Vec& y) {
         return b.deflection(x, y.data());
       });
+  py::class_<GirderTire>(m, "GirderTire")
+      .def(py::init<>())
+      .def_readwrite("tire", &GirderTire::tire)
+      .def_readwrite("plane", &GirderTire::plane)
+      .def_readwrite("sign", &GirderTire::sign)
+      .def_readwrite("x0", &GirderTire::x0)
+      .def_readwrite("speed", &GirderTire::speed);
+  py::class_<GirderCoupling, Component>(m, "GirderCoupling");
   py::class_<Oscillator, Component>(m, "Oscillator");
   py::class_<PenaltyContact, Component>(m, "PenaltyContact");
   py::class_<MovingForce, Component>(m, "MovingForce");
@@ -336,6 +345,15 @@ PYBIND11_MODULE(_core, m) {
         auto& holder = md.add<MarkerContactHolder>(name + "_point", sys, marker, x0, speed);
         return &md.add<PenaltyContact>(name, b, holder.point, p);
       }, py::return_value_policy::reference_internal)
+      .def("add_girder_coupling", [](Model& md, const std::string& name,
+                                     std::vector<const Busbar*> vertical,
+                                     std::vector<const Busbar*> lateral, mb::MultibodySystem& sys,
+                                     std::vector<GirderTire> tires, const Busbar* busbar) {
+        return &md.add<GirderCoupling>(name, std::move(vertical), std::move(lateral), sys,
+                                       std::move(tires), busbar);
+      }, py::arg("name"), py::arg("vertical"), py::arg("lateral"), py::arg("multibody"),
+         py::arg("tires"), py::arg("busbar") = nullptr, py::return_value_policy::reference_internal,
+         "flexible girders under the tires of `multibody`, carrying the busbar's brackets")
       .def("multibody_systems", [](py::object self) {
         Model& md = self.cast<Model&>();
         py::list l;

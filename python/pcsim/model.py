@@ -245,7 +245,83 @@ def _add_vehicle(model: _core.Model, beam: Any, v: Mapping[str, Mapping[str, Any
     panto = add_pantograph(_core, mbs, p, origin=origin, mount=mount, **kw)
     contact = _contact_params(v["contact"], gap0=veh["busbar_y"] + v["contact"]["gap0"])
     model.add_marker_contact("contact", beam, mbs, panto.strip_marker, load["x0"], speed, contact)
+    if v["track_beam"]["model"] == "flexible":
+        _add_girders(model, beam, mbs, car, v, speed)
     return mbs, panto, car
+
+
+def girder_properties(v: Mapping[str, Mapping[str, Any]]) -> dict[str, dict[str, float]]:
+    """Mass per length, bending stiffness and Rayleigh coefficients of the girders, per
+    plane ('z' vertical, 'y' lateral): a solid rectangle vehicle.beam_width x
+    track_beam.girder_height, damping ratio matched at the first and third modes of a simply
+    supported span, f_n = (n pi / L)^2 sqrt(EI / m) / (2 pi)."""
+    tb = v["track_beam"]
+    b, h, L = v["vehicle"]["beam_width"], tb["girder_height"], v["track"]["beam_span"]
+    m = tb["density"] * b * h
+    out = {}
+    for plane, I in (("z", b * h ** 3 / 12), ("y", h * b ** 3 / 12)):
+        EI = tb["youngs_modulus"] * I
+        w1, w3 = ((n * np.pi / L) ** 2 * np.sqrt(EI / m) for n in (1, 3))
+        z = tb["damping_ratio"]
+        out[plane] = {"mass_per_length": m, "EI": EI, "f1": w1 / (2 * np.pi),
+                      "rayleigh_alpha": 2 * z * w1 * w3 / (w1 + w3),
+                      "rayleigh_beta": 2 * z / (w1 + w3)}
+    return out
+
+
+def girder_range(v: Mapping[str, Mapping[str, Any]]) -> range:
+    """Indices K of the girders [K L, (K + 1) L] the car's tires cross during the run (and
+    those under the busbar)."""
+    L = v["track"]["beam_span"]
+    veh = v["vehicle"]
+    _, x_car0 = _vehicle_start(v)
+    reach = veh["bogie_distance"] / 2 + max(veh["running_axle_distance"],
+                                            veh["guide_axle_distance"]) / 2
+    travel = v["load"]["speed"] * end_time(Values(v))
+    lo = min(x_car0 - reach, 0.0)
+    hi = max(x_car0 + reach + travel, busbar_length_of(v))
+    return range(int(np.floor(lo / L)), int(np.ceil(hi / L - 1e-9)))
+
+
+def busbar_length_of(v: Mapping[str, Mapping[str, Any]]) -> float:
+    return v["busbar"]["n_spans"] * v["busbar"]["span_length"]
+
+
+def _add_girders(model: _core.Model, beam: Any, mbs: Any, car: Any,
+                 v: Mapping[str, Mapping[str, Any]], speed: float) -> None:
+    tb = v["track_beam"]
+    L = v["track"]["beam_span"]
+    props = girder_properties(v)
+    planes: dict[str, list] = {"z": [], "y": []}
+    n_el = tb["elements_per_girder"]
+    for k in girder_range(v):
+        for plane, kb in (("z", tb["bearing_stiffness_vertical"]),
+                          ("y", tb["bearing_stiffness_lateral"])):
+            p = _core.BusbarParams()
+            p.node_x = list(np.linspace(k * L, (k + 1) * L, n_el + 1))
+            pr = props[plane]
+            p.EI, p.mass_per_length = pr["EI"], pr["mass_per_length"]
+            p.rayleigh_alpha, p.rayleigh_beta = pr["rayleigh_alpha"], pr["rayleigh_beta"]
+            p.left_end = p.right_end = _core.BeamEnd.free
+            bearings = []
+            for x in (k * L, (k + 1) * L):
+                s = _core.BusbarSupport()
+                s.x, s.stiffness = x, kb
+                bearings.append(s)
+            p.supports = bearings
+            p.probes = [(k + 0.5) * L] if tb["girder_probes"] else []
+            planes[plane].append(model.add_busbar(f"girder_{plane}_{k}", p))
+    links = []
+    for name, surface, side, index in car.tires:
+        g = _core.GirderTire()
+        g.tire, g.x0, g.speed = index, car.tire_x[name], speed
+        if surface == "running":
+            g.plane, g.sign = 0, 1.0
+        else:  # the face's normal points away from the beam: +y on the left face
+            g.plane, g.sign = 1, 1.0 if side == "left" else -1.0
+        links.append(g)
+    carried = beam if v["track_beam"]["busbar_mounting"] == "beam" else None
+    model.add_girder_coupling("girders", planes["z"], planes["y"], mbs, links, carried)
 
 
 _RUN_TRACK = object()  # build_model's default: the track of the config's own run

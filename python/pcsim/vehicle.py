@@ -39,6 +39,7 @@ class Vehicle:
     masses: dict[str, float]
     weight: float
     heights: dict[str, float] = field(default_factory=dict)
+    tire_x: dict[str, float] = field(default_factory=dict)  # tire name -> wheel x at t = 0
 
 
 def tire_layout(p: Mapping[str, Any]):
@@ -99,6 +100,7 @@ def add_vehicle(core, mbs, p: Mapping[str, Any], *, x0: float, speed: float,
 
     drive("car_body", x0)
     tires = []
+    tire_x: dict[str, float] = {}
     for name, sx in (("front_bogie", 0.5), ("rear_bogie", -0.5)):
         xb = x0 + sx * p["bogie_distance"]
         b = core.BodyParams()
@@ -133,6 +135,7 @@ def add_vehicle(core, mbs, p: Mapping[str, Any], *, x0: float, speed: float,
                 vals = np.asarray(pr.values, dtype=float) * (1.0 if surface == "running" else sgn)
                 t.profile = mbs.add_profile(float(pr.x0), float(pr.dx), vals)
             tires.append((t.name, surface, side, mbs.add_tire(t)))
+            tire_x[t.name] = xb + tx
         # secondary suspension: air springs (bushings, preloaded with the car body's weight),
         # lateral damper and traction link between the car body and the bogie
         for side, sy in (("left", 1.0), ("right", -1.0)):
@@ -160,4 +163,4 @@ def add_vehicle(core, mbs, p: Mapping[str, Any], *, x0: float, speed: float,
         mbs.add_force(trac)
     masses = {"car_body": m_car, "bogie": m_bogie}
     return Vehicle(bodies=bodies, tires=tires, masses=masses, weight=weight,
-                   heights={"running_deflection": d_run})
+                   heights={"running_deflection": d_run}, tire_x=tire_x)

@@ -328,7 +328,7 @@ std::vector<OutputInfo> Busbar::outputs() const {
   std::vector<OutputInfo> o;
   for (size_t i = 0; i < p_.probes.size(); ++i)
     o.push_back({name() + "_deflection_" + std::to_string(i), "m",
-                 "lateral deflection of " + name() + " at x = " + fmt(p_.probes[i]) + " m"});
+                 "deflection of " + name() + " at x = " + fmt(p_.probes[i]) + " m"});
   return o;
 }
 

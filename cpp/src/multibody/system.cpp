@@ -621,7 +621,12 @@ void profile_at(const Profile* pr, const S& x, S& h, S& dh) {
 // Tire forces of one wheel on its body. Local unknowns: the body block.
 class TireElement : public ElementT<TireElement> {
  public:
-  TireElement(const TireParams& tp, const Profile* pr) : tp_(tp), pr_(pr) {}
+  // linked: the surface is carried by a flexible girder; local unknowns 13, 14, 15 are then its
+  // displacement along the tire's normal at the contact, that displacement's rate, and the
+  // normal force on the girder (rows of the girder coupling; this element writes -F_z into
+  // the force row).
+  TireElement(const TireParams& tp, const Profile* pr, bool linked = false)
+      : tp_(tp), pr_(pr), linked_(linked) {}
   template <class S>
   void forces(const S* y, tire::UaContactKinematics<S>& k, tire::UaTireForces<S>& f,
               V3<S>& Fw, V3<S>& Mw, V3<S>& arm, M3<S>& A) const {
@@ -640,6 +645,7 @@ class TireElement : public ElementT<TireElement> {
     profile_at(pr_, S(dot(cast3<S>(tp_.track), c.centre) + S(tp_.profile_shift)), h, dh);
     c.height = S(tp_.surface) + h;
     c.slope = dh;
+    if (linked_) c.height = c.height + y[13], c.height_rate = y[14];
     k = tire::ua_contact_kinematics(tp_.law, c);
     // free rolling: the spin that makes the tread speed equal the contact point's
     c.spin = k.V_x / k.R_e;
@@ -659,11 +665,14 @@ class TireElement : public ElementT<TireElement> {
     forces(y, k, f, Fw, Mw, arm, A);
     const V3<S> n = add(cross(arm, mul_t(A, Fw)), mul_t(A, Mw));
     for (int q = 0; q < 3; ++q) r[7 + q] -= Fw[q], r[10 + q] -= n[q];
+    if (linked_) r[13] = S(0.0), r[14] = S(0.0), r[15] = -f.Fz;
   }
+  bool linked() const { return linked_; }
 
  private:
   TireParams tp_;
   const Profile* pr_;
+  bool linked_;
 };
 
 void check_flex(const BodyParams& b) {
@@ -797,6 +806,14 @@ int MultibodySystem::add_profile(double x0, double dx, const std::vector<double>
   return static_cast<int>(profiles_.size()) - 1;
 }
 
+void MultibodySystem::link_tire_surface(int tire, const Component* owner, Index local) {
+  if (tire < 0 || tire >= static_cast<int>(tires_.size()))
+    throw std::invalid_argument("link_tire_surface: unknown tire " + std::to_string(tire));
+  if (tire_links_.size() < tires_.size()) tire_links_.resize(tires_.size());
+  tire_links_[tire] = {owner, local};
+  elements_.clear();
+}
+
 int MultibodySystem::add_tire(const TireParams& t) {
   if (t.wheel.body < 0 || t.wheel.body >= n_bodies())
     throw std::invalid_argument("tire '" + t.name + "': wheel must be on a body of the system");
@@ -902,9 +919,15 @@ void MultibodySystem::build_elements() const {
     if (e->moving_j()) body_idx(fp.j.body, e->idx);
     if (!e->idx.empty()) elements_.push_back(std::move(e));
   }
-  for (auto& tp : tires_) {
-    auto e = std::make_unique<TireElement>(tp, tp.profile >= 0 ? &profiles_[tp.profile] : nullptr);
+  for (size_t i = 0; i < tires_.size(); ++i) {
+    const auto& tp = tires_[i];
+    const bool linked = i < tire_links_.size() && tire_links_[i].owner != nullptr;
+    auto e = std::make_unique<TireElement>(tp, tp.profile >= 0 ? &profiles_[tp.profile] : nullptr,
+                                           linked);
     body_idx(tp.wheel.body, e->idx);
+    if (linked)
+      for (int k = 0; k < 3; ++k)
+        e->idx.push_back(tire_links_[i].owner->offset() + tire_links_[i].local + k);
     elements_.push_back(std::move(e));
   }
   for (auto& e : elements_)
@@ -1058,7 +1081,9 @@ void MultibodySystem::evaluate_outputs(double t, const double* y, const double* 
     tire::UaTireForces<double> f;
     V3<double> Fw, Mw, arm;
     M3<double> A;
-    e.forces(y + q_index(tires_[i].wheel.body), k, f, Fw, Mw, arm, A);
+    double yl[16];
+    for (size_t j = 0; j < e.idx.size() && j < 16; ++j) yl[j] = y[e.idx[j]];
+    e.forces(yl, k, f, Fw, Mw, arm, A);
     out[o++] = f.Fz, out[o++] = f.Fy, out[o++] = k.input.delta;
   }
   for (auto& sn : sensors_) {

@@ -685,6 +685,24 @@ TRACK = Section(
 # ---------------------------------------------------------------------------
 # [track_beam]
 
+def _check_track_beam(v: Values) -> Errors:
+    """Flexible girders carry the busbar by its elastic supports, on the whole busbar."""
+    if v["track_beam.model"] != "flexible":
+        return
+    w = v["busbar.window_spans"]
+    if 0 < w < v["busbar.n_spans"]:
+        yield ("busbar.window_spans", "a busbar on flexible girders (track_beam.model = "
+                                      "'flexible') cannot be a travelling window; set 0")
+    if v["track_beam.busbar_mounting"] == "beam":
+        for key in ("busbar.left_end", "busbar.right_end"):
+            if v[key] != "free":
+                yield (key, f"must be 'free' on flexible girders (the end hangs on its elastic "
+                            f"support, which moves with the girder), got {v[key]!r}")
+        if v["busbar.rigid_supports"]:
+            yield ("busbar.rigid_supports", "must be false on flexible girders (a rigid "
+                                            "support is pinned in space)")
+
+
 TRACK_BEAM = Section(
     "track_beam",
     "The track beam as the structure the car runs on and the busbar hangs on. The beam's "
@@ -697,16 +715,50 @@ TRACK_BEAM = Section(
     "(pcsim.model.bracket_line). Pinned or clamped busbar ends and rigid supports are pinned to "
     "their brackets.",
     (
-        Param("model", str, "-", default="rigid", choices=("rigid",), doc=(
+        Param("model", str, "-", default="rigid", choices=("rigid", "flexible"), doc=(
             "'rigid': the beam does not deflect under the car (its geometry is the track "
-            "input). Flexible girders are not built yet.")),
+            "input); 'flexible': simply supported girders of length track.beam_span (joints at "
+            "x = k beam_span) as beam finite elements in vertical and lateral bending on their "
+            "bearings (pcsim.model, cpp girders.hpp): every tire loads the girder under it and "
+            "reads its deflection, the busbar's brackets move with it. Torsion is left out: "
+            "the guide and stabilizing forces' moments about the section's centre (kN m) "
+            "twist a solid 0.85 x 1.5 m section (GJ about 3e9 N m^2, first torsion mode about "
+            "40 Hz) by microradians, micrometres at the busbar.")),
         Param("busbar_mounting", str, "-", default="beam", choices=("beam", "fixed"), doc=(
             "'beam': the brackets follow the beam's lateral geometry, as a busbar bolted to "
             "the beam does (model notes 1); 'fixed': the brackets are fixed in space, the "
             "beam's alignment then acts as an offset between bogie and busbar (pcsim before "
             "0.2; for comparison only).")),
+        _f("girder_height", "m", 1.5, "Height of the girder's section (its width is "
+           "vehicle.beam_width). Default: model notes 1, 850 mm x 1500 mm PC track beam; solid "
+           "rectangle assumed.", gt=0.0),
+        _f("youngs_modulus", "Pa", 3.45e10, "Girder concrete's modulus of elasticity. "
+           "Default: C50 concrete, GB 50010 Table 4.1.5 (3.45e4 N/mm^2); prestressed track "
+           "beams are C50-C60.", gt=0.0),
+        _f("density", "kg/m^3", 2550.0, "Girder's density (mass per length = density x "
+           "width x height). Default: EN 1991-1-1 Table A.1, reinforced and prestressed "
+           "concrete 25 kN/m^3.", gt=0.0),
+        _f("damping_ratio", "-", 0.01, "Modal damping ratio of the girders, as Rayleigh "
+           "damping matched at the first and third bending modes of each plane. Default: "
+           "EN 1991-2 Table 6.6, prestressed concrete spans of 20 m and more: 1.0 %.", ge=0.0,
+           lt=1.0),
+        _f("bearing_stiffness_vertical", "N/m", 5e9, "Vertical stiffness of the bearing at "
+           "each girder end. Default: assumed, a laminated elastomeric or pot bearing "
+           "(1-10 GN/m): the girder is then simply supported to 0.1 % of its deflection.",
+           gt=0.0),
+        _f("bearing_stiffness_lateral", "N/m", 1e9, "Lateral stiffness of each girder end's "
+           "bearing and stopper. Default: assumed (about 1 GN/m).", gt=0.0),
+        Param("elements_per_girder", int, "-", default=22, ge=2, doc=(
+            "Beam elements per girder and plane. Default 22: 1 m elements on a 22 m girder "
+            "(the first three bending frequencies of each plane within 0.01 % of the exact "
+            "simply supported ones; tests/python/test_track_beam.py).")),
+        Param("girder_probes", bool, "-", default=True, doc=(
+            "Output each girder's midspan deflection, vertical and lateral "
+            "(girder_z_K_deflection_0, girder_y_K_deflection_0 for girder K from x = K "
+            "beam_span).")),
     ),
     active_when=("load.kind", "vehicle"),
+    checks=(_check_track_beam,),
 )
 
 

@@ -97,6 +97,7 @@ class Busbar : public Component {
   Index n_nodes() const { return static_cast<Index>(p_.node_x.size()); }
   Index n_elements() const { return n_nodes() - 1; }
   Index n_free() const { return n_free_; }
+  Index support_node(Index s) const { return support_node_[s]; }
   double x_begin() const { return origin_ + p_.node_x.front(); }
   double x_end() const { return origin_ + p_.node_x.back(); }
 

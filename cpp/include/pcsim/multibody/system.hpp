@@ -149,6 +149,12 @@ class MultibodySystem : public Component {
   int add_sensor(const SensorParams& s);
   int add_profile(double x0, double dx, const std::vector<double>& values);
   int add_tire(const TireParams& t);
+  // Tire `tire` runs on a moving surface: unknowns owner->offset() + local + {0, 1, 2} are the
+  // surface's displacement along the tire normal at the contact, its rate, and the normal
+  // force (the girder coupling's; see TireElement).
+  void link_tire_surface(int tire, const Component* owner, Index local);
+  int n_tires() const { return static_cast<int>(tires_.size()); }
+  const TireParams& tire(int i) const { return tires_[i]; }
 
   Index size() const override;
   void differential_ids(double* id) const override;
@@ -189,6 +195,11 @@ class MultibodySystem : public Component {
   std::vector<SensorParams> sensors_;
   std::vector<Profile> profiles_;
   std::vector<TireParams> tires_;
+  struct TireLink {
+    const Component* owner = nullptr;
+    Index local = 0;
+  };
+  std::vector<TireLink> tire_links_;
   std::vector<Index> block_;  // offset of each body's block within the component
   Index n_block_ = 0;
   int n_constraints_ = 0;
