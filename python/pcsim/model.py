@@ -269,6 +269,28 @@ def girder_properties(v: Mapping[str, Mapping[str, Any]]) -> dict[str, dict[str,
     return out
 
 
+def girder_params(v: Mapping[str, Mapping[str, Any]], k: int, plane: str) -> _core.BusbarParams:
+    """Girder K (from x = K beam_span) in bending plane 'z' or 'y': Hermite beam elements,
+    free ends on the bearing springs, probe at midspan (track_beam.girder_probes)."""
+    tb = v["track_beam"]
+    L = v["track"]["beam_span"]
+    pr = girder_properties(v)[plane]
+    kb = tb["bearing_stiffness_vertical" if plane == "z" else "bearing_stiffness_lateral"]
+    p = _core.BusbarParams()
+    p.node_x = list(np.linspace(k * L, (k + 1) * L, tb["elements_per_girder"] + 1))
+    p.EI, p.mass_per_length = pr["EI"], pr["mass_per_length"]
+    p.rayleigh_alpha, p.rayleigh_beta = pr["rayleigh_alpha"], pr["rayleigh_beta"]
+    p.left_end = p.right_end = _core.BeamEnd.free
+    bearings = []
+    for x in (k * L, (k + 1) * L):
+        s = _core.BusbarSupport()
+        s.x, s.stiffness = x, kb
+        bearings.append(s)
+    p.supports = bearings
+    p.probes = [(k + 0.5) * L] if tb["girder_probes"] else []
+    return p
+
+
 def girder_range(v: Mapping[str, Mapping[str, Any]]) -> range:
     """Indices K of the girders [K L, (K + 1) L] the car's tires cross during the run (and
     those under the busbar)."""
@@ -289,28 +311,10 @@ def busbar_length_of(v: Mapping[str, Mapping[str, Any]]) -> float:
 
 def _add_girders(model: _core.Model, beam: Any, mbs: Any, car: Any,
                  v: Mapping[str, Mapping[str, Any]], speed: float) -> None:
-    tb = v["track_beam"]
-    L = v["track"]["beam_span"]
-    props = girder_properties(v)
     planes: dict[str, list] = {"z": [], "y": []}
-    n_el = tb["elements_per_girder"]
     for k in girder_range(v):
-        for plane, kb in (("z", tb["bearing_stiffness_vertical"]),
-                          ("y", tb["bearing_stiffness_lateral"])):
-            p = _core.BusbarParams()
-            p.node_x = list(np.linspace(k * L, (k + 1) * L, n_el + 1))
-            pr = props[plane]
-            p.EI, p.mass_per_length = pr["EI"], pr["mass_per_length"]
-            p.rayleigh_alpha, p.rayleigh_beta = pr["rayleigh_alpha"], pr["rayleigh_beta"]
-            p.left_end = p.right_end = _core.BeamEnd.free
-            bearings = []
-            for x in (k * L, (k + 1) * L):
-                s = _core.BusbarSupport()
-                s.x, s.stiffness = x, kb
-                bearings.append(s)
-            p.supports = bearings
-            p.probes = [(k + 0.5) * L] if tb["girder_probes"] else []
-            planes[plane].append(model.add_busbar(f"girder_{plane}_{k}", p))
+        for plane in ("z", "y"):
+            planes[plane].append(model.add_busbar(f"girder_{plane}_{k}", girder_params(v, k, plane)))
     links = []
     for name, surface, side, index in car.tires:
         g = _core.GirderTire()

@@ -206,3 +206,176 @@ def test_static_equilibrium_of_legitimate_cases(overrides):
     cfg = load_config(CQ3).with_overrides({**overrides, "load.speed_kmh": 80.0})
     cal = M.calibrate_preload(cfg)
     assert abs(cal["contact_force"] - cfg.to_dict()["pantograph"]["static_contact_force"]) < 1e-3
+
+
+# ---------------------------------------------------------------- flexible girders
+
+def _girder_config(**overrides):
+    return load_config(CQ3).with_overrides({
+        "track_beam.model": "flexible", "busbar.left_end": "free", "busbar.right_end": "free",
+        **overrides})
+
+
+@pytest.mark.parametrize("plane", ["z", "y"])
+def test_girder_bending_frequencies(plane):
+    """One girder as the config builds it (22 elements, on stiff bearings): its first three
+    bending frequencies are the simply supported span's, f_n = (n pi / L)^2 sqrt(EI/m) / 2 pi,
+    within 1e-4 (the accuracy track_beam.elements_per_girder states)."""
+    import scipy.linalg
+    from fe_cases import stiffness_mass
+
+    v = _girder_config(**{"track_beam.bearing_stiffness_vertical": 1e14,
+                          "track_beam.bearing_stiffness_lateral": 1e14}).to_dict()
+    p = M.girder_params(v, 0, plane)
+    p.rayleigh_alpha = p.rayleigh_beta = 0.0
+    model = _core.Model()
+    beam = model.add_busbar("g", p)
+    model.finalize()
+    K, Mm = stiffness_mass(model, beam)
+    w2 = scipy.linalg.eigh(K.toarray(), Mm.toarray(), eigvals_only=True, subset_by_index=[0, 2])
+    f = np.sqrt(w2) / (2 * np.pi)
+    pr = M.girder_properties(v)[plane]
+    L = v["track"]["beam_span"]
+    exact = np.array([(n * np.pi / L) ** 2 * np.sqrt(pr["EI"] / pr["mass_per_length"])
+                      for n in (1, 2, 3)]) / (2 * np.pi)
+    np.testing.assert_allclose(f, exact, rtol=1e-4)
+    # the damping the config asks for, at the first and third modes
+    pd = M.girder_properties(v)[plane]
+    w = 2 * np.pi * exact[[0, 2]]
+    np.testing.assert_allclose(pd["rayleigh_alpha"] / (2 * w) + pd["rayleigh_beta"] * w / 2,
+                               v["track_beam"]["damping_ratio"], rtol=1e-12)
+
+
+def test_girder_under_a_moving_force_against_fryba():
+    """A 100 kN force crossing one girder at 80 km/h (the config's girder, stiff bearings,
+    its Rayleigh damping): midspan deflection against Fryba's modal closed form with the
+    same modal damping ratios, during the passage and 0.5 s after, within 1 % of its peak."""
+    from reference import fryba
+
+    v = _girder_config(**{"track_beam.bearing_stiffness_vertical": 1e14}).to_dict()
+    p = M.girder_params(v, 0, "z")
+    pr = M.girder_properties(v)["z"]
+    L = v["track"]["beam_span"]
+    c, F = 80 / 3.6, 1e5
+    model = _core.Model()
+    beam = model.add_busbar("girder", p)
+    model.add_moving_force("load", beam, 0.0, c, F)
+    model.finalize()
+    opts = _core.SolverOptions()
+    opts.rtol, opts.atol, opts.t_end, opts.output_interval = 1e-8, 1e-12, L / c + 0.5, 1e-3
+    opts.static_equilibrium = True
+    res = _core.Integrator(model, opts).run()
+    assert res.status == "ok", res.message
+    t = np.array(res.t)
+    w = np.array(res.outputs)[:, list(res.output_names).index("girder_deflection_0")]
+    n_modes = 30
+    om = fryba.modal_frequencies(L, pr["EI"], pr["mass_per_length"], n_modes)
+    zeta = pr["rayleigh_alpha"] / (2 * om) + pr["rayleigh_beta"] * om / 2
+    ref = fryba.midspan_deflection(t, L, pr["EI"], pr["mass_per_length"], F, c, n_modes=n_modes,
+                                   zeta=zeta)
+    peak = np.max(np.abs(ref))
+    assert peak > 0.5 * fryba.static_midspan_deflection(L, pr["EI"], F)
+    assert np.max(np.abs(w - ref)) < 0.01 * peak
+
+
+@pytest.mark.parametrize("overrides, key", [
+    ({"busbar.left_end": "pinned"}, "busbar.left_end"),
+    ({"busbar.right_end": "clamped"}, "busbar.right_end"),
+    ({"busbar.rigid_supports": True}, "busbar.rigid_supports"),
+    ({"busbar.window_spans": 6}, "busbar.window_spans"),
+    ({"track_beam.bearing_stiffness_vertical": 0.0}, "track_beam.bearing_stiffness_vertical"),
+    ({"track_beam.damping_ratio": -0.1}, "track_beam.damping_ratio"),
+    ({"track_beam.elements_per_girder": 1}, "track_beam.elements_per_girder"),
+])
+def test_flexible_girders_refuse_bad_input_naming_the_key(overrides, key):
+    from pcsim.config import ConfigError
+
+    with pytest.raises(ConfigError, match=key.replace(".", r"\.")):
+        _girder_config(**overrides)
+
+
+def _reference_car(cfg, res):
+    """The independent vertical-plane model (reference/car_on_girders.py) with the config's
+    parameters: masses, suspension, tire laws, girders; the collector's bodies lumped on the
+    front bogie from the pcsim model's own body data (masses and positions only)."""
+    import pcsim.tire as T
+    from reference.car_on_girders import CarOnGirders
+
+    v = cfg.to_dict()
+    veh = v["vehicle"]
+    g = 9.81
+    m_b = veh["bogie_mass"]
+    m_c = veh["car_mass"] + veh["payload"] - 2 * m_b
+    run, gui, stb = (T.params(k) for k in ("running", "guide", "stabilizing"))
+    d_run = (m_c + 2 * m_b) * g / 8 / run["K_z"]
+    V = v["load"]["speed"]
+    model = M.build_model(cfg, preload=res.stats["pantograph_spring_preload"])
+    model.finalize()
+    mbs = model.multibody_systems()[0]
+    y0 = np.array(model.initial_guess())
+    _, x_car0 = M._vehicle_start(v)
+    xb, zb = x_car0 + veh["bogie_distance"] / 2, veh["bogie_com_height"] - d_run
+    extra = []
+    for b in range(3, mbs.n_bodies):  # the collector's bodies (after car body and bogies)
+        Mb = mbs.mass_matrix(b, y0)
+        q = y0[mbs.q_index(b):mbs.q_index(b) + 7]
+        e0, e1, e2, e3 = q[3:7]
+        A = np.array([[1 - 2 * (e2 * e2 + e3 * e3), 2 * (e1 * e2 - e0 * e3), 2 * (e1 * e3 + e0 * e2)],
+                      [2 * (e1 * e2 + e0 * e3), 1 - 2 * (e1 * e1 + e3 * e3), 2 * (e2 * e3 - e0 * e1)],
+                      [2 * (e1 * e3 - e0 * e2), 2 * (e2 * e3 + e0 * e1), 1 - 2 * (e1 * e1 + e2 * e2)]])
+        extra.append((Mb[0, 0], q[0] - xb, q[2] - zb, (A @ Mb[3:6, 3:6] @ A.T)[1, 1]))
+    m_p = sum(e[0] for e in extra)
+    loads = tuple((m_c * g / 2 + m_b * g + (m_p * g if front else 0.0)) / 4 for front in (1, 0))
+    rolling = tuple(((4 * run["rolling_resistance"] * W, 0.0),
+                     (4 * gui["rolling_resistance"] * veh["guide_preload"], veh["guide_z"]),
+                     (2 * stb["rolling_resistance"] * veh["stabilizing_preload"],
+                      veh["stabilizing_z"])) for W in loads)
+    gp = M.girder_properties(v)["z"]
+    return CarOnGirders(
+        speed=V, x_car0=x_car0, m_car=m_c,
+        I_car=m_c * (veh["car_length"] ** 2 + veh["car_height"] ** 2) / 12,
+        z_car=veh["car_com_height"], m_bogie=m_b, I_bogie=veh["bogie_inertia"][1], z_bogie=zb,
+        bogie_distance=veh["bogie_distance"], axle_distance=veh["running_axle_distance"],
+        guide_distance=veh["guide_axle_distance"], wheel_z=run["radius"] - d_run, K_z=run["K_z"],
+        C_z=run["C_z"], c_guide=gui["K_alpha"] / V, c_stab=stb["K_alpha"] / V,
+        k_air_v=2 * veh["air_spring_k_vertical"], c_air_v=2 * veh["air_spring_c_vertical"],
+        k_air_h=2 * veh["air_spring_k_horizontal"], c_air_h=2 * veh["air_spring_c_horizontal"],
+        z_air=veh["air_spring_z"], k_trac=veh["traction_stiffness"],
+        c_trac=veh["traction_damping"], z_trac=veh["traction_z"], L=v["track"]["beam_span"],
+        girders=M.girder_range(v), EI=gp["EI"], m_girder=gp["mass_per_length"],
+        alpha=gp["rayleigh_alpha"], beta=gp["rayleigh_beta"], n_modes=8, extra=tuple(extra),
+        rolling=rolling, tire_load=loads)
+
+
+def test_car_crossing_flexible_girders_against_an_independent_model():
+    """The car at 80 km/h on a smooth track over flexible girders (stiff bearings: simply
+    supported), both bogies crossing the joint at 22 m, against the independent vertical
+    model of reference/car_on_girders.py (girders by modal superposition, linear tires and
+    suspension, trapezoidal rule). Girder midspan deflections: measured within 3.6e-4 of
+    their peak (bound 1e-3). Bogie vertical accelerations (pcsim's by central differences of
+    the 1 kHz bogie heights): RMS error measured 0.9 % (front) and 1.3 % (rear) of the peak,
+    bound 2 %; largest error after the first 0.1 s 1.1 % and 1.8 %, bound 3 %. In the first
+    10 ms pcsim's bogies start with a 0.02 m/s^2 larger acceleration than the reference's (up
+    to 3.7 % of the peak, decaying in 0.05 s): a start-up detail the plane model leaves out."""
+    ov = {"load.speed_kmh": 80.0, "simulation.t_end": 1.3, "track.spectrum": "none",
+          "track_beam.bearing_stiffness_vertical": 1e13,
+          "track_beam.bearing_stiffness_lateral": 1e13, "solver.rtol": 1e-7,
+          "solver.atol": 1e-10}
+    cfg = _girder_config(**ov)
+    res = M.simulate(cfg)
+    assert res.ok, res.message
+    ref = _reference_car(cfg, res)
+    t = res.time
+    Q, A = ref.run(t)
+    for k in (0, 1):
+        w, wr = res.signals[f"girder_z_{k}_deflection_0"], ref.midspan(Q, k)
+        assert np.abs(wr).max() > 5e-3  # the car's weight on it: mm, not a no-load case
+        assert np.max(np.abs(w - wr)) < 1e-3 * np.abs(wr).max()
+    h = t[1] - t[0]
+    for sig, i in (("car_front_bogie_z", 2), ("car_rear_bogie_z", 4)):
+        z = res.signals[sig]
+        acc, ar = (z[2:] - 2 * z[1:-1] + z[:-2]) / h ** 2, A[1:-1, i]
+        peak = np.abs(ar).max()
+        assert np.sqrt(np.mean((acc - ar) ** 2)) < 0.02 * peak
+        late = t[1:-1] > 0.1
+        assert np.max(np.abs(acc - ar)[late]) < 0.03 * peak

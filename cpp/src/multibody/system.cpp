@@ -621,12 +621,15 @@ void profile_at(const Profile* pr, const S& x, S& h, S& dh) {
 // Tire forces of one wheel on its body. Local unknowns: the body block.
 class TireElement : public ElementT<TireElement> {
  public:
-  // linked: the surface is carried by a flexible girder; local unknowns 13, 14, 15 are then its
-  // displacement along the tire's normal at the contact, that displacement's rate, and the
-  // normal force on the girder (rows of the girder coupling; this element writes -F_z into
-  // the force row).
-  TireElement(const TireParams& tp, const Profile* pr, bool linked = false)
-      : tp_(tp), pr_(pr), linked_(linked) {}
+  // linked: the surface is carried by a flexible girder; local unknowns 13..17 are then its
+  // displacement along the tire's normal at the contact, that displacement's material rate,
+  // the tire's force along the girder's deflection direction `own`, the surface's velocity
+  // along `other` (the other bending plane, tangential to the surface: it enters the slip),
+  // and the tire's force along `other` (rows of the girder coupling; this element writes the
+  // two force components, negated, into the force rows).
+  TireElement(const TireParams& tp, const Profile* pr, bool linked = false,
+              V3<double> own = {0, 0, 0}, V3<double> other = {0, 0, 0})
+      : tp_(tp), pr_(pr), linked_(linked), own_(own), other_(other) {}
   template <class S>
   void forces(const S* y, tire::UaContactKinematics<S>& k, tire::UaTireForces<S>& f,
               V3<S>& Fw, V3<S>& Mw, V3<S>& arm, M3<S>& A) const {
@@ -637,6 +640,7 @@ class TireElement : public ElementT<TireElement> {
     tire::UaContactInput<S> c;
     c.centre = add(b.r, mul(b.A, s));
     c.velocity = add(V3<S>{y[7], y[8], y[9]}, mul(b.A, cross(w, s)));
+    if (linked_) c.velocity = sub(c.velocity, scale(y[16], cast3<S>(other_)));  // vs the face
     c.axis = mul(b.A, cast3<S>(tp_.axis));
     c.carrier_omega = mul(b.A, w);
     c.normal = tp_.normal;
@@ -665,7 +669,11 @@ class TireElement : public ElementT<TireElement> {
     forces(y, k, f, Fw, Mw, arm, A);
     const V3<S> n = add(cross(arm, mul_t(A, Fw)), mul_t(A, Mw));
     for (int q = 0; q < 3; ++q) r[7 + q] -= Fw[q], r[10 + q] -= n[q];
-    if (linked_) r[13] = S(0.0), r[14] = S(0.0), r[15] = -f.Fz;
+    if (linked_) {
+      r[13] = r[14] = r[16] = S(0.0);
+      r[15] = -dot(Fw, cast3<S>(own_));
+      r[17] = -dot(Fw, cast3<S>(other_));
+    }
   }
   bool linked() const { return linked_; }
 
@@ -673,6 +681,7 @@ class TireElement : public ElementT<TireElement> {
   TireParams tp_;
   const Profile* pr_;
   bool linked_;
+  V3<double> own_, other_;
 };
 
 void check_flex(const BodyParams& b) {
@@ -806,11 +815,12 @@ int MultibodySystem::add_profile(double x0, double dx, const std::vector<double>
   return static_cast<int>(profiles_.size()) - 1;
 }
 
-void MultibodySystem::link_tire_surface(int tire, const Component* owner, Index local) {
+void MultibodySystem::link_tire_surface(int tire, const Component* owner, Index local,
+                                        V3<double> own, V3<double> other) {
   if (tire < 0 || tire >= static_cast<int>(tires_.size()))
     throw std::invalid_argument("link_tire_surface: unknown tire " + std::to_string(tire));
   if (tire_links_.size() < tires_.size()) tire_links_.resize(tires_.size());
-  tire_links_[tire] = {owner, local};
+  tire_links_[tire] = {owner, local, unit(own, "link direction"), unit(other, "link direction")};
   elements_.clear();
 }
 
@@ -922,12 +932,12 @@ void MultibodySystem::build_elements() const {
   for (size_t i = 0; i < tires_.size(); ++i) {
     const auto& tp = tires_[i];
     const bool linked = i < tire_links_.size() && tire_links_[i].owner != nullptr;
+    const TireLink lk = linked ? tire_links_[i] : TireLink{};
     auto e = std::make_unique<TireElement>(tp, tp.profile >= 0 ? &profiles_[tp.profile] : nullptr,
-                                           linked);
+                                           linked, lk.own, lk.other);
     body_idx(tp.wheel.body, e->idx);
     if (linked)
-      for (int k = 0; k < 3; ++k)
-        e->idx.push_back(tire_links_[i].owner->offset() + tire_links_[i].local + k);
+      for (int k = 0; k < 5; ++k) e->idx.push_back(lk.owner->offset() + lk.local + k);
     elements_.push_back(std::move(e));
   }
   for (auto& e : elements_)
@@ -1081,8 +1091,8 @@ void MultibodySystem::evaluate_outputs(double t, const double* y, const double* 
     tire::UaTireForces<double> f;
     V3<double> Fw, Mw, arm;
     M3<double> A;
-    double yl[16];
-    for (size_t j = 0; j < e.idx.size() && j < 16; ++j) yl[j] = y[e.idx[j]];
+    double yl[18];
+    for (size_t j = 0; j < e.idx.size() && j < 18; ++j) yl[j] = y[e.idx[j]];
     e.forces(yl, k, f, Fw, Mw, arm, A);
     out[o++] = f.Fz, out[o++] = f.Fy, out[o++] = k.input.delta;
   }

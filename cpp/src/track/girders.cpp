@@ -20,6 +20,8 @@ GirderCoupling::GirderCoupling(std::string name, std::vector<const Busbar*> vert
                                std::vector<GirderTire> tires, const Busbar* busbar)
     : Component(std::move(name)), girders_{std::move(vertical), std::move(lateral)}, mbs_(mbs),
       tires_(std::move(tires)), busbar_(busbar) {
+  if (girders_[0].size() != girders_[1].size())
+    throw std::invalid_argument("girders: the two bending planes need the same girders");
   for (auto& plane : girders_) {
     if (plane.empty()) throw std::invalid_argument("girders: each bending plane needs a girder");
     for (size_t g = 0; g < plane.size(); ++g) {
@@ -45,7 +47,9 @@ GirderCoupling::GirderCoupling(std::string name, std::vector<const Busbar*> vert
     while (k < static_cast<int>(plane.size()) && t.x0 >= plane[k]->x_end()) ++k;
     if (k < static_cast<int>(plane.size()) && t.x0 < plane[k]->x_begin()) k = -1;
     current_.push_back(k);
-    mbs.link_tire_surface(t.tire, this, 3 * static_cast<Index>(i));
+    const mb::V3<double> ez{0, 0, 1}, ey{0, 1, 0};
+    mbs.link_tire_surface(t.tire, this, kPerTire * static_cast<Index>(i), t.plane == 0 ? ez : ey,
+                          t.plane == 0 ? ey : ez);
   }
   if (busbar_ != nullptr) {
     const auto& bp = busbar_->params();
@@ -82,9 +86,9 @@ bool GirderCoupling::locate(int plane, double x, Where& w) const {
   return false;
 }
 
-bool GirderCoupling::on_girder(size_t i, double t, Where& w) const {
+bool GirderCoupling::on_girder(size_t i, int p, double t, Where& w) const {
   const int k = current_[i];
-  const auto& plane = girders_[tires_[i].plane];
+  const auto& plane = girders_[p];
   if (k < 0 || k >= static_cast<int>(plane.size())) return false;
   const Busbar* g = plane[k];
   // clamped to the girder: until the crossing event, round-off past its end stays on it
@@ -159,12 +163,19 @@ void GirderCoupling::linear_part(Triplets& a0, Triplets&) const {
 
 void GirderCoupling::pattern(PatternBuilder& p) const {
   for (size_t i = 0; i < tires_.size(); ++i) {
-    const Index w = offset() + 3 * static_cast<Index>(i), wd = w + 1, F = w + 2;
+    const Index w = offset() + kPerTire * static_cast<Index>(i), wd = w + 1, F = w + 2,
+                vt = w + 3, Ft = w + 4;
     for (const Busbar* g : girders_[tires_[i].plane])
       for (Index d = 0; d < 2 * g->n_nodes(); ++d) {
         const Index gy = g->y_index(d), gv = g->v_index(d);
         if (gy < 0) continue;
         p.add(w, gy), p.add(wd, gy), p.add(wd, gv), p.add(gv, F);
+      }
+    for (const Busbar* h : girders_[1 - tires_[i].plane])
+      for (Index d = 0; d < 2 * h->n_nodes(); ++d) {
+        const Index hv = h->v_index(d);
+        if (hv < 0) continue;
+        p.add(vt, hv), p.add(hv, Ft);
       }
   }
 }
@@ -172,21 +183,31 @@ void GirderCoupling::pattern(PatternBuilder& p) const {
 void GirderCoupling::residual(double t, const double* y, const double*, double* r) const {
   for (size_t i = 0; i < tires_.size(); ++i) {
     const auto& tc = tires_[i];
-    const Index w = offset() + 3 * static_cast<Index>(i), wd = w + 1, F = w + 2;
-    Where at;
-    if (!on_girder(i, t, at)) continue;  // off the girders: rigid ground
+    const Index w = offset() + kPerTire * static_cast<Index>(i), wd = w + 1, F = w + 2,
+                vt = w + 3, Ft = w + 4;
+    Where at, ot;
+    if (!on_girder(i, tc.plane, t, at)) continue;  // off the girders: rigid ground
+    on_girder(i, 1 - tc.plane, t, ot);
     const Busbar& g = *at.girder;
-    double u = 0, ud = 0;
+    const Busbar& h = *ot.girder;
+    double u = 0, ud = 0, vo = 0;
     for (int k = 0; k < 4; ++k) {
-      const Index gy = g.y_index(2 * at.element + k);
-      if (gy < 0) continue;
-      const Index gv = g.v_index(2 * at.element + k);
-      u += at.N[k] * y[gy];
-      ud += at.N[k] * y[gv] + tc.speed * at.dN[k] * y[gy];
-      r[gv] += tc.sign * y[F] * at.N[k];  // the tire presses the girder against its normal
+      const Index gy = g.y_index(2 * at.element + k), hy = h.y_index(2 * ot.element + k);
+      if (gy >= 0) {
+        const Index gv = g.v_index(2 * at.element + k);
+        u += at.N[k] * y[gy];
+        ud += at.N[k] * y[gv] + tc.speed * at.dN[k] * y[gy];
+        r[gv] += y[F] * at.N[k];  // the girder takes the tire's force, reversed
+      }
+      if (hy >= 0) {
+        const Index hv = h.v_index(2 * ot.element + k);
+        vo += ot.N[k] * y[hv];
+        r[hv] += y[Ft] * ot.N[k];
+      }
     }
     r[w] -= tc.sign * u;
     r[wd] -= tc.sign * ud;
+    r[vt] -= vo;
   }
   for (const auto& b : brackets_) {  // the bracket line's offset seen from the girder
     const Busbar& g = *b.at.girder;
@@ -201,28 +222,39 @@ void GirderCoupling::jacobian(double t, const double*, const double*, double,
                               JacobianSink& J) const {
   for (size_t i = 0; i < tires_.size(); ++i) {
     const auto& tc = tires_[i];
-    const Index w = offset() + 3 * static_cast<Index>(i), wd = w + 1, F = w + 2;
-    Where at;
-    if (!on_girder(i, t, at)) continue;
+    const Index w = offset() + kPerTire * static_cast<Index>(i), wd = w + 1, F = w + 2,
+                vt = w + 3, Ft = w + 4;
+    Where at, ot;
+    if (!on_girder(i, tc.plane, t, at)) continue;
+    on_girder(i, 1 - tc.plane, t, ot);
     const Busbar& g = *at.girder;
+    const Busbar& h = *ot.girder;
     for (int k = 0; k < 4; ++k) {
-      const Index gy = g.y_index(2 * at.element + k);
-      if (gy < 0) continue;
-      const Index gv = g.v_index(2 * at.element + k);
-      J.add(w, gy, -tc.sign * at.N[k]);
-      J.add(wd, gv, -tc.sign * at.N[k]);
-      J.add(wd, gy, -tc.sign * tc.speed * at.dN[k]);
-      J.add(gv, F, tc.sign * at.N[k]);
+      const Index gy = g.y_index(2 * at.element + k), hy = h.y_index(2 * ot.element + k);
+      if (gy >= 0) {
+        const Index gv = g.v_index(2 * at.element + k);
+        J.add(w, gy, -tc.sign * at.N[k]);
+        J.add(wd, gv, -tc.sign * at.N[k]);
+        J.add(wd, gy, -tc.sign * tc.speed * at.dN[k]);
+        J.add(gv, F, at.N[k]);
+      }
+      if (hy >= 0) {
+        const Index hv = h.v_index(2 * ot.element + k);
+        J.add(vt, hv, -ot.N[k]);
+        J.add(hv, Ft, ot.N[k]);
+      }
     }
   }
 }
 
 std::string GirderCoupling::describe_unknown(Index local) const {
-  static const char* what[3] = {"girder displacement under", "girder displacement rate under",
-                                "normal force on the girder of"};
-  const Index i = local / 3;
+  static const char* what[kPerTire] = {
+      "girder displacement under", "girder displacement rate under",
+      "force on its own plane's girder of", "other plane's girder velocity under",
+      "force on the other plane's girder of"};
+  const Index i = local / kPerTire;
   if (i < 0 || i >= static_cast<Index>(tire_names_.size())) return Component::describe_unknown(local);
-  return name() + ": " + what[local % 3] + " tire '" + tire_names_[i] + "'";
+  return name() + ": " + what[local % kPerTire] + " tire '" + tire_names_[i] + "'";
 }
 
 }  // namespace pcsim

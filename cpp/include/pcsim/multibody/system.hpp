@@ -149,10 +149,12 @@ class MultibodySystem : public Component {
   int add_sensor(const SensorParams& s);
   int add_profile(double x0, double dx, const std::vector<double>& values);
   int add_tire(const TireParams& t);
-  // Tire `tire` runs on a moving surface: unknowns owner->offset() + local + {0, 1, 2} are the
-  // surface's displacement along the tire normal at the contact, its rate, and the normal
-  // force (the girder coupling's; see TireElement).
-  void link_tire_surface(int tire, const Component* owner, Index local);
+  // Tire `tire` runs on a moving surface: unknowns owner->offset() + local + {0..4} are the
+  // surface's displacement along the tire normal at the contact, its material rate, the
+  // tire's force along world direction `own`, the surface's velocity along `other` and the
+  // tire's force along `other` (the girder coupling's; see TireElement).
+  void link_tire_surface(int tire, const Component* owner, Index local, V3<double> own,
+                         V3<double> other);
   int n_tires() const { return static_cast<int>(tires_.size()); }
   const TireParams& tire(int i) const { return tires_[i]; }
 
@@ -198,6 +200,7 @@ class MultibodySystem : public Component {
   struct TireLink {
     const Component* owner = nullptr;
     Index local = 0;
+    V3<double> own{0, 0, 1}, other{0, 1, 0};
   };
   std::vector<TireLink> tire_links_;
   std::vector<Index> block_;  // offset of each body's block within the component

@@ -3,13 +3,17 @@
 // are bolted to them. The girders of one bending plane (vertical: deflection +z; lateral: +y)
 // are planar Hermite beams on their bearings, one Busbar component per girder and plane, side
 // by side along the line. This component couples them to the tires and to the busbar:
-//  - tire i (a tire of the multibody system, linked with link_tire_surface) reads the girder's
-//    deflection under its contact point x_i = x0 + speed t along its normal, w_i = s_i u(x_i),
-//    and its material rate wd_i = s_i (du/dt + speed du/dx); its normal force F_i loads the
-//    girder at x_i through the element's shape functions. Unknowns [w_i, wd_i, F_i] are
-//    algebraic, with rows w_i - s_i u = 0, wd_i - s_i (...) = 0 and F_i - F_z = 0 (the tire
-//    element writes -F_z): the moving contact then makes one dense row per unknown in the
-//    fixed pattern, not one per body unknown.
+//  - tire i (a tire of the multibody system, linked with link_tire_surface) reads the deflection
+//    u of the girder of its own plane (running tires: vertical; guide and stabilizing: lateral)
+//    under its contact point x_i = x0 + speed t along its normal, w_i = s_i u(x_i), and its
+//    material rate wd_i = s_i (du/dt + speed du/dx); and the velocity vt_i = du'/dt of the other
+//    plane's girder there, tangential to the face (a guide tire's vertical slip is relative to
+//    the deflecting face). Its force components along the two planes' directions, F_i and
+//    Ft_i, load the girders at x_i through the elements' shape functions. The five unknowns
+//    [w, wd, F, vt, Ft] are algebraic, with rows w - s u = 0, wd - s (...) = 0, F - F_own = 0,
+//    vt - du'/dt = 0, Ft - F_other = 0 (the tire element writes the force parts): the moving
+//    contact then makes one dense row or column per unknown in the fixed pattern, not one per
+//    body unknown.
 //  - busbar support s at x_s hangs on the lateral girder there: its spring and damper act
 //    between the busbar and the girder, k (v - u(x_s) - y_b) + c (v' - u'(x_s)), its rotational
 //    spring on theta - du/dx (y_b: the bracket line, the beam's geometry); constant coefficients.
@@ -36,7 +40,8 @@ class GirderCoupling : public Component {
                  std::vector<const Busbar*> lateral, mb::MultibodySystem& mbs,
                  std::vector<GirderTire> tires, const Busbar* busbar);
 
-  Index size() const override { return 3 * static_cast<Index>(tires_.size()); }
+  static constexpr Index kPerTire = 5;  // w, wd, F, vt, Ft
+  Index size() const override { return kPerTire * static_cast<Index>(tires_.size()); }
   void differential_ids(double* id) const override;
   void unknown_kinds(int* kind) const override;
   void linear_part(Triplets& a0, Triplets& a1) const override;
@@ -59,7 +64,7 @@ class GirderCoupling : public Component {
   bool locate(int plane, double x, Where& w) const;
   // the girder tire i is on (index in its plane, -1: before the first, n: after the last),
   // kept until its crossing event, so that the residual is continuous between events
-  bool on_girder(size_t i, double t, Where& w) const;
+  bool on_girder(size_t i, int plane, double t, Where& w) const;
   std::vector<int> current_;
   std::array<std::vector<const Busbar*>, 2> girders_;
   const mb::MultibodySystem& mbs_;
