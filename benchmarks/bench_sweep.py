@@ -39,8 +39,6 @@ def sweep_text(speeds, seeds, spans, t_end) -> str:
 [sweep]
 base = {json.dumps(str(REPO / "examples" / "chongqing_line3.toml"))}
 seeds = {{start = 1, stop = {seeds}}}
-window_start_s = {min(0.5, t_end / 3)}
-spectrum_signal = "car_head_ay"
 
 [sweep.axes]
 "load.speed_kmh" = {json.dumps([float(s) for s in speeds])}
@@ -50,6 +48,11 @@ t_end = {t_end}
 
 [busbar]
 n_spans = {spans}
+
+[evaluation]
+exclude_start_spans = 0
+exclude_end_spans = 0
+spectrum_signal = "car_head_ay"
 """
 
 

@@ -21,7 +21,6 @@ from typing import Any, TextIO
 from pcsim.config import Config, ConfigError, load_config, parse_override
 from pcsim.io import STATUSES, write_results, write_summary
 from pcsim.errors import config_error_from_core
-from pcsim.metrics import contact_force_statistics
 from pcsim.resources import check_resources, estimate_memory
 
 __all__ = ["ProgressBar", "main", "run_to_directory"]
@@ -31,9 +30,6 @@ _EXIT_CODES = {"ok": EXIT_OK, "failed": EXIT_FAILED, "interrupted": EXIT_INTERRU
 
 RESULTS_NAME = "results.nc"
 SUMMARY_NAME = "summary.json"
-# Share of the simulated time left out of the summary's contact-force
-# statistics: the start-up transient (load entering, pantograph settling).
-SKIP_FRACTION = 0.1
 
 
 def _version() -> str:
@@ -113,19 +109,12 @@ def _report_config_error(exc: ConfigError) -> None:
         print(f"  {line}", file=sys.stderr)
 
 
-def _contact_statistics(t: Any, signals: dict) -> tuple[dict | None, str | None]:
-    """Contact-force statistics for the summary, or (None, reason)."""
-    if "contact_force" not in signals:
-        return None, None
-    try:
-        t0, t1 = float(t[0]), float(t[-1])
-        stats = contact_force_statistics(t, signals["contact_force"],
-                                         window=(t0 + SKIP_FRACTION * (t1 - t0), t1))
-    except (ValueError, IndexError) as exc:
-        return None, str(exc)
-    stats["note"] = (f"unfiltered; first {SKIP_FRACTION:.0%} of the simulated time "
-                     "skipped (start-up transient); contact lost where force <= 0 N")
-    return stats, None
+def _contact_statistics(t: Any, signals: dict, cfg: Config) -> tuple[dict | None, str | None]:
+    """The run's evaluation ([evaluation]: the busbar section, 20 Hz low-pass, indices,
+    acceptance, spectral peaks) for the summary, or (None, reason); as study and sweep."""
+    from pcsim.metrics.evaluation import summary_evaluation
+
+    return summary_evaluation(t, signals, cfg)
 
 
 def _load_or_report(args: argparse.Namespace, limits: str | None = None) -> Config | None:
@@ -271,7 +260,7 @@ def run_to_directory(cfg: Config, out: str, *, config_path: str,
     events = getattr(res, "events", None)
     if events:
         summary["events"] = [list(e) for e in events]
-    stats, reason = _contact_statistics(res.time, res.signals)
+    stats, reason = _contact_statistics(res.time, res.signals, cfg)
     summary["contact_force"] = stats
     if reason:
         summary["contact_force_error"] = reason

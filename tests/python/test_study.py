@@ -24,7 +24,6 @@ base = {json.dumps(BASE)}
 speeds_kmh = [80.0]
 models = ["rigid", "rigid-flexible"]
 seeds = [1, 2]
-window_start_s = 0.2
 workers = 2
 
 [study.model.rigid]
@@ -36,6 +35,10 @@ stiffness = [100.0, 4000.0]
 [busbar]
 n_spans = 3
 probes = [15.0]
+
+[evaluation]
+exclude_start_spans = 1
+exclude_end_spans = 1
 """
 
 
@@ -82,8 +85,10 @@ def test_seed_key_goes_into_the_case_config(tmp_path):
     (("n_spans = 3", "n_spans = 0"), "study.model.rigid: busbar.n_spans", "must be >= 1"),
     (('models = ["rigid", "rigid-flexible"]', 'models = ["rigid", "bad name"]'),
      "study.models[1]", "must be a name"),
-    (("window_start_s = 0.2", "window_start_s = 0.2\nwindow_end_s = 0.1"),
-     "study.window_end_s", "must be 0"),
+    (("workers = 2", "workers = 2\nwindow_start_s = 0.2"), "study.window_start_s",
+     "moved: the evaluation is the case config's [evaluation] section"),
+    (("exclude_end_spans = 1", "exclude_end_spans = -1"),
+     "study.model.rigid: evaluation.exclude_end_spans", "must be >= 0"),
 ])
 def test_bad_study_configs_name_the_key(tmp_path, edit, key, reason):
     old, new = edit

@@ -26,7 +26,6 @@ SWEEP = f"""
 [sweep]
 base = {json.dumps(BASE)}
 seeds = {{start = 1, stop = 5}}
-window_start_s = 0.05
 workers = 2
 
 [sweep.axes]
@@ -34,11 +33,15 @@ workers = 2
 busbar.span_length = {{start = 8.0, stop = 10.0, step = 2.0}}
 
 [simulation]
-t_end = 0.3
+t_end = 0.0
 
 [busbar]
 n_spans = 2
 probes = [5.0]
+
+[evaluation]        # the second span: the only whole one the contact point crosses
+exclude_start_spans = 1
+exclude_end_spans = 0
 """
 
 TIMEOUT = 120
@@ -258,10 +261,13 @@ def test_failed_and_invalid_cases_are_recorded_and_the_others_go_on(tmp_path):
 [[sweep.case]]
 "load.speed_kmh" = 70.0         # fine
 [simulation]
-t_end = 0.3
+t_end = 0.0
 [busbar]
 n_spans = 2
 probes = [5.0]
+[evaluation]
+exclude_start_spans = 1
+exclude_end_spans = 0
 """
     text = text.replace("workers = 2", 'workers = 1\nmode = "list"')
     out = tmp_path / "out"
@@ -284,11 +290,11 @@ def test_changed_base_makes_cases_stale_and_reruns_them(reference, tmp_path):
         "[60, 80.0]", "[60]")
     p = pcsim("sweep", write(tmp_path, one), "--out", out)
     assert p.returncode == 0, p.stderr
-    one = one.replace("t_end = 0.3", "t_end = 0.25")
+    one = one.replace("t_end = 0.0", "t_end = 1.2")  # past the busbar end: allowed here
     p = pcsim("sweep", write(tmp_path, one), "--out", out)
     assert p.returncode == 0 and "0 already done, 2 run" in p.stderr, p.stderr
-    # another evaluation (sweep.* key) also makes the cases stale
-    p = pcsim("sweep", write(tmp_path, one), "--out", out, "--set", "sweep.window_start_s=0.1")
+    # another evaluation ([evaluation], part of the case config) also makes them stale
+    p = pcsim("sweep", write(tmp_path, one), "--out", out, "--set", "evaluation.lowpass_hz=10")
     assert p.returncode == 0 and "0 already done, 2 run" in p.stderr, p.stderr
 
 

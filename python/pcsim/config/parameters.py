@@ -720,6 +720,136 @@ OUTPUT = Section(
 
 
 # ---------------------------------------------------------------------------
+# [evaluation]  (one evaluation for `pcsim run`'s summary.json, studies and sweeps)
+
+_NAME = r"[A-Za-z0-9][A-Za-z0-9_+-]*"
+_NAME_TEXT = "be a name of letters, digits, _ + - (starting with a letter or digit)"
+_TEXT = r"(?s).*"
+
+
+def _check_evaluation(v: Values) -> Errors:
+    """Each peak band `[f_low, f_high]` needs f_low < f_high <= `evaluation.spectrum_fmax_hz`;
+    `evaluation.fm_min_N` < `fm_max_N` when both are set. (Whether the excluded spans
+    leave a section is decided when a run with a contact force is evaluated: a busbar
+    without one, e.g. a moving-force verification case, needs no section.)"""
+    fmax = v["evaluation.spectrum_fmax_hz"]
+    for key in ("evaluation.low_peak_band_hz", "evaluation.mid_peak_band_hz"):
+        lo, hi = v[key]
+        if not lo < hi <= fmax:
+            yield (key, f"need f_low < f_high <= evaluation.spectrum_fmax_hz ({fmax:g} Hz), "
+                        f"got [{lo:g}, {hi:g}]")
+    lo, hi = v["evaluation.fm_min_N"], v["evaluation.fm_max_N"]
+    if lo > 0 and hi > 0 and lo >= hi:
+        yield ("evaluation.fm_min_N", f"must be below evaluation.fm_max_N ({hi:g} N), got {lo!r}")
+
+
+EVALUATION = Section(
+    "evaluation",
+    "How a run is evaluated, alike by `pcsim run` (summary.json), `pcsim study` and "
+    "`pcsim sweep`: the contact-force indices of the field (EN 50317 measurement, "
+    "EN 50318 simulation, EN 50367 acceptance) over a section of the busbar located by "
+    "position (whole spans between supports, the spans next to the busbar's ends left "
+    "out), after a zero-phase low-pass; the spectrum of the pantograph-head "
+    "acceleration over the same section; and an acceptance table against limits. "
+    "Changing this section never makes results stale: a study re-evaluates its cases "
+    "with `--report-only`.",
+    (
+        Param("exclude_start_spans", int, "-", default=2, ge=0, doc=(
+            "Spans at the start of the busbar (x = 0 on) left out of the evaluated "
+            "section. EN 50318 practice evaluates an analysis section of whole spans away "
+            "from the model's ends, where the pantograph's entry transient and the line's "
+            "end conditions act. Default: 2 spans (20 m at 10 m spans): measured on the "
+            "study case (examples/chongqing_line3.toml), the entry transient of the car "
+            "and pantograph has decayed within them at 20 and 80 km/h (see the "
+            "contact-force-by-position plots of the study).")),
+        Param("exclude_end_spans", int, "-", default=2, ge=0, doc=(
+            "Spans at the end of the busbar left out of the evaluated section (end "
+            "reflections of the busbar, and the exit of the strip). Default: 2 spans, as "
+            "at the start (EN 50318 practice: a section clear of both ends).")),
+        Param("lowpass_hz", float, "Hz", default=20.0, ge=0.0, doc=(
+            "Cut-off of the zero-phase low-pass (4th-order Butterworth, forward-backward) "
+            "applied to the contact force, where the strip is on the busbar, before its "
+            "indices; 0 = unfiltered. Default 20 Hz: the 0-20 Hz band of EN 50317 / "
+            "EN 50367 practice.")),
+        Param("loss_threshold_N", float, "N", default=0.0, doc=(
+            "Contact force at or below which contact counts as lost. Default 0 N: a "
+            "penalty contact carries no force exactly when the strip and busbar part.")),
+        Param("histogram_bin_N", float, "N", default=0.5, gt=0.0, doc=(
+            "Bin width of the contact-force histogram. Default: assumed, 0.5 N (about "
+            "a tenth of the study's sigma of a few N).")),
+        Param("force_signal", str, "-", default="contact_force", pattern=_NAME,
+              pattern_text=_NAME_TEXT, doc="Output signal holding the contact force."),
+        Param("position_signal", str, "-", default="contact_x", pattern=_NAME,
+              pattern_text=_NAME_TEXT, doc=(
+                  "Output signal holding the contact point's position along the busbar "
+                  "(m). Where a run lacks it, load.x0 + load.speed * t is used.")),
+        Param("spectrum_signal", str, "-", default="pantograph_a1", pattern=_NAME,
+              pattern_text=_NAME_TEXT, doc=(
+                  "Output signal whose spectrum is taken: the pantograph-head lateral "
+                  "acceleration (paper Figs. 18-21). Default pantograph_a1: the "
+                  "acceleration of the top mass (contact strip) of the two-mass "
+                  "oscillator; the vehicle study sets car_head_ay.")),
+        Param("spectrum_fmax_hz", float, "Hz", default=50.0, gt=0.0, doc=(
+            "Upper end of the plotted and searched spectrum. Default: 50 Hz as in the "
+            "paper's Figs. 18-21.")),
+        Param("spectrum_taper", str, "-", default="hann",
+              choices=("hann", "boxcar", "hamming", "blackman", "flattop"), doc=(
+                  "Data window of the amplitude spectrum. Default: Hann (peak frequency "
+                  "and amplitude interpolated exactly between bins for one sine, "
+                  "Grandke's formula).")),
+        Param("spectrum_detrend", str, "-", default="linear",
+              choices=("none", "constant", "linear"), doc=(
+                  "Detrending before the amplitude spectrum. Default: linear, so a slow "
+                  "drift does not leak into the lowest bins.")),
+        Param("spectrum_log", bool, "-", default=False, doc=(
+            "Plot spectra on a logarithmic amplitude axis. Default false (linear, as the "
+            "paper's figures).")),
+        Param("peak_prominence", float, "-", default=0.05, gt=0.0, le=1.0, doc=(
+            "Least prominence of a reported spectral peak, as a fraction of the largest "
+            "amplitude in the searched band (one peak per resonance besides: see "
+            "pcsim.metrics.spectra.HALF_POWER_PROMINENCE). Default: assumed, 5 %.")),
+        Param("n_peaks", int, "-", default=3, ge=1, doc=(
+            "Main peaks reported per case in 0 .. spectrum_fmax_hz. Default 3 (the paper "
+            "names two or three per speed).")),
+        Param("low_peak_band_hz", list, "Hz", default=[0.1, 3.0], ge=0.0, min_len=2,
+              max_len=2, doc=(
+                  "Band searched for the low-frequency peak that moves with the speed. "
+                  "Default: around the paper's 0.27 to 1.19 Hz (20 to 80 km/h).")),
+        Param("mid_peak_band_hz", list, "Hz", default=[7.0, 12.0], ge=0.0, min_len=2,
+              max_len=2, doc=(
+                  "Band searched for the peak near 9.2 Hz. Default: around the paper's "
+                  "9.05 to 9.47 Hz.")),
+        Param("fm_min_N", float, "N", default=0.0, ge=0.0, doc=(
+            "Acceptance: least mean contact force Fm; 0 = not checked. EN 50367 gives "
+            "the Fm range for overhead lines by speed; no standard covers a monorail "
+            "busbar, so the user sets it (with limits_source). Default 0: not checked.")),
+        Param("fm_max_N", float, "N", default=0.0, ge=0.0, doc=(
+            "Acceptance: largest mean contact force Fm; 0 = not checked (as fm_min_N).")),
+        Param("std_over_mean_max", float, "-", default=0.3, ge=0.0, doc=(
+            "Acceptance: largest sigma / Fm; 0 = not checked. Default 0.3: EN 50367 "
+            "(sigma_max = 0.3 Fm).")),
+        Param("stat_min_min_N", float, "N", default=0.0, doc=(
+            "Acceptance: Fm - 3 sigma must exceed this. Default 0 N: EN 50367 / EN 50119 "
+            "(the statistical minimum positive: no contact loss expected).")),
+        Param("check_stat_min", bool, "-", default=True, doc=(
+            "Whether the Fm - 3 sigma criterion is checked. Default true (EN 50367).")),
+        Param("fmax_max_N", float, "N", default=0.0, ge=0.0, doc=(
+            "Acceptance: largest contact force Fmax; 0 = not checked. Default 0: EN 50119 "
+            "sets Fmax for overhead lines only; the user sets it (with limits_source).")),
+        Param("loss_percent_max", float, "%", default=-1.0, ge=-1.0, doc=(
+            "Acceptance: largest contact loss in % of the section's time; -1 = not "
+            "checked. Default -1: the loss limits of EN 50367 (arcing, NQ) are for "
+            "measured arcing, not for the penalty contact's loss; the user sets it.")),
+        Param("limits_source", str, "-", default="", pattern=_TEXT, pattern_text="be text",
+              doc=("Where the limits the user set (fm_min_N, fm_max_N, fmax_max_N, "
+                   "loss_percent_max, or a changed default) come from; printed beside "
+                   "them in the acceptance table. Default empty: 'user setting'.")),
+    ),
+    checks=(_check_evaluation,),
+)
+
+
+# ---------------------------------------------------------------------------
 # [limits]
 
 LIMITS = Section(
@@ -742,4 +872,4 @@ LIMITS = Section(
 
 
 SCHEMA = Schema((SIMULATION, SOLVER, BUSBAR, LOAD, OSCILLATOR, PANTOGRAPH, VEHICLE, TRACK,
-                 CONTACT, OUTPUT, LIMITS))
+                 CONTACT, OUTPUT, LIMITS, EVALUATION))

@@ -19,7 +19,7 @@ from collections.abc import Iterator
 
 from .schema import Param, Schema, Section, Values
 
-__all__ = ["EVALUATION_PARAMS", "STUDY_SCHEMA", "bands_check", "window_check"]
+__all__ = ["MOVED_EVALUATION_KEYS", "STUDY_SCHEMA", "moved_keys"]
 
 Errors = Iterator[tuple[str, str]]
 
@@ -39,95 +39,41 @@ def _check_unique(v: Values) -> Errors:
             yield (key, f"values must be distinct, repeated: {', '.join(map(str, dup))}")
 
 
-def bands_check(section: str):
-    """The peak-band check of the evaluation keys of ``section`` (study or sweep)."""
-
-    def _check_bands(v: Values) -> Errors:
-        """Each peak band `[f_low, f_high]` needs f_low < f_high <= spectrum_fmax_hz."""
-        fmax = v[f"{section}.spectrum_fmax_hz"]
-        for key in (f"{section}.low_peak_band_hz", f"{section}.mid_peak_band_hz"):
-            lo, hi = v[key]
-            if not lo < hi <= fmax:
-                yield (key, f"need f_low < f_high <= {section}.spectrum_fmax_hz ({fmax:g} Hz), "
-                            f"got [{lo:g}, {hi:g}]")
-
-    return _check_bands
-
-
-def window_check(section: str):
-    """The evaluation-window check of the evaluation keys of ``section``."""
-
-    def _check_window(v: Values) -> Errors:
-        t0, t1 = v[f"{section}.window_start_s"], v[f"{section}.window_end_s"]
-        if t1 > 0 and t1 <= t0:
-            yield (f"{section}.window_end_s", f"must be 0 (the end of the run) or > "
-                                              f"{section}.window_start_s ({t0:g} s), got {t1!r}")
-
-    _check_window.__doc__ = (f"`{section}.window_end_s`, when > 0, must exceed "
-                             f"`{section}.window_start_s`.")
-    return _check_window
+# The evaluation keys [study] and [sweep] used to hold: the evaluation is now the case
+# config's [evaluation] section (pcsim.config.parameters), one for run, study and sweep.
+MOVED_EVALUATION_KEYS = {
+    "window_start_s": "evaluation.exclude_start_spans (the section is by position, whole spans)",
+    "window_end_s": "evaluation.exclude_end_spans (the section is by position, whole spans)",
+    "lowpass_hz": "evaluation.lowpass_hz", "loss_threshold_N": "evaluation.loss_threshold_N",
+    "force_signal": "evaluation.force_signal", "spectrum_signal": "evaluation.spectrum_signal",
+    "spectrum_fmax_hz": "evaluation.spectrum_fmax_hz",
+    "spectrum_taper": "evaluation.spectrum_taper",
+    "spectrum_detrend": "evaluation.spectrum_detrend",
+    "welch_segment_s": "evaluation (Welch PSDs are not part of the evaluation)",
+    "peak_prominence": "evaluation.peak_prominence", "n_peaks": "evaluation.n_peaks",
+    "low_peak_band_hz": "evaluation.low_peak_band_hz",
+    "mid_peak_band_hz": "evaluation.mid_peak_band_hz",
+}
 
 
-# How each case is evaluated (contact-force statistics, spectrum, peaks): shared by
-# [study] and [sweep] (pcsim.config.sweep), so both evaluate a case alike.
-EVALUATION_PARAMS = (
-    Param("window_start_s", float, "s", default=1.0, ge=0.0, doc=(
-        "Start of the evaluation window: statistics and spectra skip the start-up "
-        "transient before it. Default: assumed, 1 s (the lumped pantograph's "
-        "settling after entry; check the contact-force plots).")),
-    Param("window_end_s", float, "s", default=0.0, ge=0.0, doc=(
-        "End of the evaluation window; 0 (default) = the end of each run.")),
-    Param("lowpass_hz", float, "Hz", default=20.0, ge=0.0, doc=(
-        "Cut-off of the zero-phase low-pass (4th-order Butterworth, forward-backward) "
-        "applied to the contact force before its statistics; 0 = unfiltered. "
-        "Default 20 Hz: EN 50317 / EN 50367 practice.")),
-    Param("loss_threshold_N", float, "N", default=0.0, doc=(
-        "Contact force at or below which contact counts as lost. Default 0 N.")),
-    Param("force_signal", str, "-", default="contact_force", pattern=_NAME,
-          pattern_text=_NAME_TEXT, doc="Output signal holding the contact force."),
-    Param("spectrum_signal", str, "-", default="pantograph_a1", pattern=_NAME,
-          pattern_text=_NAME_TEXT, doc=(
-              "Output signal whose spectrum is taken: the pantograph-head lateral "
-              "acceleration (paper Figs. 18-21). Default pantograph_a1: the acceleration "
-              "of the top mass (contact strip) of the two-mass oscillator, an output of "
-              "the core (not differentiated in post-processing).")),
-    Param("spectrum_fmax_hz", float, "Hz", default=50.0, gt=0.0, doc=(
-        "Upper end of the plotted and searched spectrum. Default: 50 Hz as in the "
-        "paper's Figs. 18-21.")),
-    Param("spectrum_taper", str, "-", default="hann",
-          choices=("hann", "boxcar", "hamming", "blackman", "flattop"), doc=(
-              "Data window of the amplitude spectrum and of each Welch segment. "
-              "Default: Hann (the usual choice for peak frequencies).")),
-    Param("spectrum_detrend", str, "-", default="linear",
-          choices=("none", "constant", "linear"), doc=(
-              "Detrending before the amplitude spectrum (whole window) and the Welch "
-              "PSD (per segment). Default: linear, so a slow drift does not leak into "
-              "the lowest bins.")),
-    Param("welch_segment_s", float, "s", default=0.0, ge=0.0, doc=(
-        "Segment length of the Welch PSD (50 % overlap); 0 (default) = a quarter of "
-        "the evaluation window.")),
-    Param("peak_prominence", float, "-", default=0.05, gt=0.0, le=1.0, doc=(
-        "Least prominence of a reported spectral peak, as a fraction of the largest "
-        "amplitude in the searched band. Default: assumed, 5 %.")),
-    Param("n_peaks", int, "-", default=3, ge=1, doc=(
-        "Main peaks reported per case in 0 .. spectrum_fmax_hz. Default 3 (the paper "
-        "names two or three per speed).")),
-    Param("low_peak_band_hz", list, "Hz", default=[0.1, 3.0], ge=0.0, min_len=2,
-          max_len=2, doc=(
-              "Band searched for the low-frequency peak that moves with the speed. "
-              "Default: around the paper's 0.27 to 1.19 Hz (20 to 80 km/h).")),
-    Param("mid_peak_band_hz", list, "Hz", default=[7.0, 12.0], ge=0.0, min_len=2,
-          max_len=2, doc=(
-              "Band searched for the peak near 9.2 Hz. Default: around the paper's "
-              "9.05 to 9.47 Hz.")),
-)
+def moved_keys(section: str, raw: dict) -> list[tuple[str, str]]:
+    """Errors for the old evaluation keys in ``raw`` (popped from it), naming the new key."""
+    errors = []
+    for key in [k for k in raw if k in MOVED_EVALUATION_KEYS]:
+        raw.pop(key)
+        errors.append((f"{section}.{key}", "moved: the evaluation is the case config's "
+                       f"[evaluation] section (inline in this file or in the base config), "
+                       f"now {MOVED_EVALUATION_KEYS[key]}; see docs/config.md"))
+    return errors
+
 
 STUDY = Section(
     "study",
     "A parameter study (`pcsim study CONFIG --out DIR`): every combination of speed, model "
     "and seed is a case run like `pcsim run` (its own results.nc and summary.json under "
-    "DIR/cases/), then the contact-force statistics, spectra and peaks of each case are "
-    "evaluated, aggregated over the seeds and written to DIR/summary.csv, DIR/cases.csv, "
+    "DIR/cases/), then each case is evaluated as its config's [evaluation] section says "
+    "(as `pcsim run` does), aggregated over the seeds, compared model against model seed "
+    "by seed and written to DIR/summary.csv, DIR/cases.csv, "
     "plots and DIR/report.md. Models are `[study.model.NAME]` tables of dotted-key "
     "overrides of the base case config (nested tables are flattened; a `note` key is text "
     "for the report). The base case config is `study.base` and/or case sections inline in "
@@ -164,7 +110,6 @@ STUDY = Section(
         Param("workers", int, "-", default=2, ge=1, doc=(
             "Cases run at the same time, each in its own process. Default 2: the project's "
             "2-core machines.")),
-        *EVALUATION_PARAMS,
         Param("reference", str, "-", default="paper", choices=("paper", "none"), doc=(
             "'paper': compare with the paper's Tables 4-7 and spectral peaks "
             "(pcsim.study.paper); 'none': no comparison.")),
@@ -174,7 +119,7 @@ STUDY = Section(
                   "seed spread; the report prints it under 'Reason for the differences'. "
                   "Default empty: the report says that no reason has been recorded.")),
     ),
-    checks=(_check_unique, bands_check("study"), window_check("study")),
+    checks=(_check_unique,),
 )
 
 STUDY_SCHEMA = Schema((STUDY,))

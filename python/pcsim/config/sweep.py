@@ -20,7 +20,7 @@ from __future__ import annotations
 from collections.abc import Iterator
 
 from .schema import Param, Schema, Section, Values
-from .study import _KEY, _KEY_TEXT, _TEXT, EVALUATION_PARAMS, bands_check, window_check
+from .study import _KEY, _KEY_TEXT, _TEXT
 
 __all__ = ["SWEEP_SCHEMA"]
 
@@ -44,8 +44,8 @@ SWEEP = Section(
     "`{start, stop, step}` / `{start, stop, num}`; stop included when on the grid), or the "
     "axes zipped, or explicit `[[sweep.case]]` tables, each crossed with `sweep.seeds`. Each "
     "case runs like `pcsim run` into DIR/cases/ID/ (ID: a hash of its parameter values), is "
-    "evaluated like a study case, and DIR/catalog.csv lists every case's parameters, status "
-    "and metrics. The base case config is `sweep.base` and/or case sections inline in the "
+    "evaluated as its config's [evaluation] section says (like a study case), and "
+    "DIR/catalog.csv lists every case's parameters, status and metrics. The base case config is `sweep.base` and/or case sections inline in the "
     "sweep file (inline keys win).",
     (
         Param("description", str, "-", default="", pattern=_TEXT, pattern_text="be text",
@@ -72,9 +72,8 @@ SWEEP = Section(
         Param("max_cases", int, "-", default=100000, ge=1, doc=(
             "Refuse a sweep with more cases than this (a guard against a mistyped step). "
             "Default 100000.")),
-        *EVALUATION_PARAMS,
     ),
-    checks=(_check_seeds, bands_check("sweep"), window_check("sweep")),
+    checks=(_check_seeds,),
 )
 
 SWEEP_SCHEMA = Schema((SWEEP,))

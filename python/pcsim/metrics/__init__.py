@@ -6,10 +6,19 @@ file and the name of a signal (see :func:`series`).
 
 from .contact import contact_force_statistics, lowpass
 from .series import cut_window, series, window_bounds
-from .spectra import Peak, Spectrum, amplitude_spectrum, find_spectral_peaks, welch_psd
+from .paired import paired_difference
+from .quality import acceptance, collection_quality, evaluation_section, loss_intervals
+from .spectra import (Peak, Spectrum, amplitude_spectrum, find_spectral_peaks, interpolate_peak,
+                      welch_psd)
 
 __all__ = [
     "Peak",
+    "acceptance",
+    "collection_quality",
+    "evaluation_section",
+    "interpolate_peak",
+    "loss_intervals",
+    "paired_difference",
     "Spectrum",
     "amplitude_spectrum",
     "contact_force_statistics",

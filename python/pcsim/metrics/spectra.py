@@ -34,7 +34,15 @@ from scipy import signal as _signal
 from .contact import _check_series
 from .series import cut_window, resolve_series
 
-__all__ = ["Peak", "Spectrum", "amplitude_spectrum", "find_spectral_peaks", "welch_psd"]
+__all__ = ["Peak", "Spectrum", "amplitude_spectrum", "find_spectral_peaks", "interpolate_peak",
+           "welch_psd"]
+
+# One resonance, one peak: a local maximum counts as a resonance of its own only where
+# the spectrum between it and any higher peak falls below its half-power level
+# (1/sqrt(2) of its amplitude, the -3 dB points that bound a resonance), i.e. where its
+# prominence is at least (1 - 1/sqrt(2)) of its amplitude.  Smaller bumps are ripple
+# (leakage, the finite record) on the flank of one resonance.
+HALF_POWER_PROMINENCE = 1.0 - 1.0 / math.sqrt(2.0)
 
 DETRENDS = ("none", "constant", "linear")
 # Relative spread of the sampling intervals still treated as uniform (as for the low-pass).
@@ -89,11 +97,17 @@ class Spectrum:
 @dataclass(frozen=True)
 class Peak:
     """One spectral peak: ``frequency`` in Hz, ``value`` (amplitude or PSD) and the
-    ``prominence`` scipy.signal.find_peaks measured, in the same unit as ``value``."""
+    ``prominence`` scipy.signal.find_peaks measured, in the same unit as ``value``.
+
+    ``frequency`` and ``value`` are interpolated between the bins (see
+    :func:`interpolate_peak`); ``bin_frequency`` / ``bin_value`` are those of the
+    highest bin itself."""
 
     frequency: float
     value: float
     prominence: float
+    bin_frequency: float = math.nan
+    bin_value: float = math.nan
 
 
 def _uniform(t: np.ndarray, x: np.ndarray, window: tuple[float, float] | None
@@ -189,6 +203,43 @@ def welch_psd(t: Any, x: Any, *, window: tuple[float, float] | None = None,
                     n_segments=n_segments)
 
 
+def interpolate_peak(spectrum: Spectrum, i: int) -> tuple[float, float]:
+    """Frequency and value of the peak at bin ``i``, interpolated between the bins.
+
+    Hann taper: Grandke's ratio formula, exact for one sinusoid: with ``a`` the ratio
+    of the larger neighbour's amplitude to the peak bin's, the sine lies
+    ``delta = (2 a - 1) / (a + 1)`` bins towards that neighbour (from the Hann kernel
+    ``W(delta) = sinc(delta) / (1 - delta^2)``), and its amplitude is the bin's divided
+    by ``W(delta)`` (the scalloping loss undone).  Other tapers: a parabola through the
+    logarithms of the three bins (Gaussian interpolation).  PSD values are interpolated
+    on their square root (an amplitude) and squared back.  Edge bins are returned as
+    they are.
+    """
+    f, v = spectrum.frequency, spectrum.value
+    if i <= 0 or i >= v.size - 1 or v[i] <= 0:
+        return float(f[i]), float(v[i])
+    mag = np.sqrt(v[i - 1:i + 2]) if spectrum.kind == "psd" else v[i - 1:i + 2]
+    df = float(f[i + 1] - f[i])
+    if spectrum.window == "hann":
+        side = 1 if mag[2] >= mag[0] else -1
+        a = float(mag[1 + side] / mag[1])
+        delta = (2.0 * a - 1.0) / (a + 1.0)
+        delta = min(max(delta, 0.0), 0.5)  # a sine sits nearer its highest bin
+        amp = float(mag[1]) * (1.0 - delta ** 2) / float(np.sinc(delta))
+        delta *= side
+    else:
+        if np.any(mag <= 0):
+            return float(f[i]), float(v[i])
+        l0, l1, l2 = np.log(mag)
+        curv = l0 - 2.0 * l1 + l2
+        if curv >= 0:
+            return float(f[i]), float(v[i])
+        delta = float(np.clip(0.5 * (l0 - l2) / curv, -0.5, 0.5))
+        amp = float(np.exp(l1 - 0.25 * (l0 - l2) * delta))
+    value = amp ** 2 if spectrum.kind == "psd" else amp
+    return float(f[i] + delta * df), value
+
+
 def find_spectral_peaks(spectrum: Spectrum, *, fmin: float | None = None,
                         fmax: float | None = None, prominence: float = 0.05,
                         n: int | None = None) -> list[Peak]:
@@ -196,7 +247,10 @@ def find_spectral_peaks(spectrum: Spectrum, *, fmin: float | None = None,
 
     A peak is a local maximum (``scipy.signal.find_peaks``) whose prominence is
     at least ``prominence`` times the largest value in the band (a relative
-    threshold, so the same setting suits any unit and level).  Band edges
+    threshold, so the same setting suits any unit and level) and at least
+    :data:`HALF_POWER_PROMINENCE` of its own value (one peak per resonance: bumps on
+    the flank of a higher peak above its half-power level are not reported).  Its
+    frequency and value are interpolated between the bins (:func:`interpolate_peak`).  Band edges
     count as peaks only where the spectrum actually falls off on both sides
     (find_peaks does not report edge samples).  At most ``n`` peaks
     (all for ``None``).  Returns an empty list for a band without any.
@@ -215,7 +269,13 @@ def find_spectral_peaks(spectrum: Spectrum, *, fmin: float | None = None,
         return []
     top = float(band.value.max())
     idx, props = _signal.find_peaks(band.value, prominence=prominence * top)
-    peaks = [Peak(float(band.frequency[i]), float(band.value[i]), float(p))
-             for i, p in zip(idx, props["prominences"])]
+    # half power: 1/sqrt(2) of an amplitude, 1/2 of a PSD value
+    own = HALF_POWER_PROMINENCE if band.kind == "amplitude" else 0.5
+    peaks = []
+    for i, p in zip(idx, props["prominences"]):
+        if p < own * band.value[i]:
+            continue
+        fi, vi = interpolate_peak(band, int(i))
+        peaks.append(Peak(fi, vi, float(p), float(band.frequency[i]), float(band.value[i])))
     peaks.sort(key=lambda p: p.value, reverse=True)
     return peaks if n is None else peaks[:n]

@@ -9,73 +9,40 @@ from typing import Any
 
 import numpy as np
 
-from pcsim.config import ConfigError, load_config_dict
+from pcsim.config import Config, ConfigError, load_config_dict
 from pcsim.io import read_results, read_summary
-from pcsim.metrics import amplitude_spectrum, contact_force_statistics, find_spectral_peaks
+from pcsim.metrics.evaluation import PEAK_KEYS, STAT_KEYS, evaluate_run, uniform_grid
+from pcsim.metrics.paired import paired_difference
 
 from .spec import Case, Study
 
-__all__ = ["STAT_KEYS", "PEAK_KEYS", "aggregate", "evaluate_case", "case_metrics", "spectrum_of"]
+__all__ = ["STAT_KEYS", "PEAK_KEYS", "PAIRED_KEYS", "PAIRED_FIELDS", "aggregate", "evaluate_case", "case_metrics",
+           "paired", "read_case"]
 
-STAT_KEYS = ("mean", "std", "max", "min", "stat_max", "stat_min", "loss_percent", "loss_events")
-PEAK_KEYS = ("low_peak_hz", "low_peak_amp", "mid_peak_hz", "mid_peak_amp")
+# Indices compared model against model, seed by seed.
+PAIRED_KEYS = ("mean", "std", "max", "min", "stat_min", "loss_percent", "low_peak_hz",
+               "mid_peak_hz")
 
 
 def read_case(path: str) -> tuple[np.ndarray, dict, dict]:
-    """``read_results`` of a case, on the uniform output grid: the core also stores the
-    end time itself, which may lie less than one output interval after the last grid
-    point; that sample is dropped (filters and spectra need uniform sampling)."""
+    """``read_results`` of a case, on the uniform output grid
+    (:func:`pcsim.metrics.evaluation.uniform_grid`)."""
     t, signals, attrs = read_results(path)
-    if t.size >= 3:
-        dt = np.diff(t)
-        if abs(dt[-1] - np.median(dt)) > 1e-6 * np.median(dt):
-            t = t[:-1]
-            signals = {k: v[:-1] for k, v in signals.items()}
+    t, signals = uniform_grid(t, signals)
     return t, signals, attrs
 
 
-def evaluation_window(t: np.ndarray, params: dict) -> tuple[float, float]:
-    t1 = params["window_end_s"] or float(t[-1])
-    return params["window_start_s"], min(t1, float(t[-1]))
+def case_metrics(t: np.ndarray, signals: dict, values: Any) -> dict[str, Any]:
+    """The evaluation of a run (:func:`pcsim.metrics.evaluate_run`) by its config's
+    [evaluation] section; ``values``: the case config (Config or its ``to_dict()``)."""
+    return evaluate_run(t, signals, values)
 
 
-def spectrum_of(t: np.ndarray, signals: dict, params: dict, section: str = "study"):
-    """The amplitude spectrum of ``study.spectrum_signal`` over the evaluation window
-    (``section``: the config section the keys come from, for messages)."""
-    name = params["spectrum_signal"]
-    if name not in signals:
-        raise KeyError(f"{section}.spectrum_signal: signal {name!r} not in the results "
-                       f"(available: {', '.join(sorted(signals))})")
-    return amplitude_spectrum(t, signals[name], window=evaluation_window(t, params),
-                              detrend=params["spectrum_detrend"], taper=params["spectrum_taper"])
-
-
-def case_metrics(t: np.ndarray, signals: dict, params: dict,
-                 section: str = "study") -> dict[str, Any]:
-    """Contact-force statistics, main spectral peaks and the low/mid band peaks of a run
-    (``section``: where the evaluation keys come from, "study" or "sweep", for messages)."""
-    name = params["force_signal"]
-    if name not in signals:
-        raise KeyError(f"{section}.force_signal: signal {name!r} not in the results "
-                       f"(available: {', '.join(sorted(signals))})")
-    window = evaluation_window(t, params)
-    stats = contact_force_statistics(t, signals[name], window=window,
-                                     lowpass_hz=params["lowpass_hz"] or None,
-                                     threshold=params["loss_threshold_N"])
-    out: dict[str, Any] = {k: stats[k] for k in STAT_KEYS}
-    out["window"] = list(window)
-    spec = spectrum_of(t, signals, params, section)
-    prom = params["peak_prominence"]
-    out["peaks"] = [[p.frequency, p.value] for p in
-                    find_spectral_peaks(spec, fmax=params["spectrum_fmax_hz"], prominence=prom,
-                                        n=params["n_peaks"])]
-    for band in ("low", "mid"):
-        lo, hi = params[f"{band}_peak_band_hz"]
-        found = find_spectral_peaks(spec, fmin=lo, fmax=hi, prominence=prom, n=1)
-        out[f"{band}_peak_hz"] = found[0].frequency if found else math.nan
-        out[f"{band}_peak_amp"] = found[0].value if found else math.nan
-    out["spectrum"] = spec.describe()
-    return out
+def _without_evaluation(cfg: Config) -> dict:
+    """A case config without [evaluation]: the evaluation never makes results stale."""
+    d = cfg.to_dict()
+    d.pop("evaluation", None)
+    return d
 
 
 def evaluate_case(study: Study, case: Case, case_dir: str) -> dict[str, Any]:
@@ -115,12 +82,12 @@ def evaluate_case(study: Study, case: Case, case_dir: str) -> dict[str, Any]:
     except (tomllib.TOMLDecodeError, ConfigError) as exc:
         row.update(status="stale", message=f"results carry an unreadable config: {exc}")
         return row
-    if ran != case.config:
+    if _without_evaluation(ran) != _without_evaluation(case.config):
         row.update(status="stale", message="results were run with another configuration; "
                                            "re-run this case")
         return row
     try:
-        row.update(case_metrics(t, signals, study.params))
+        row.update(case_metrics(t, signals, case.config))
     except (ValueError, KeyError) as exc:
         row.update(status="failed", message=f"evaluation failed: {exc}")
         return row
@@ -156,4 +123,49 @@ def aggregate(study: Study, rows: list[dict[str, Any]]) -> list[dict[str, Any]]:
             for key in STAT_KEYS + PEAK_KEYS + ("wall_time_s", "steps"):
                 agg[key], agg[key + "_spread"] = _mean_spread([r.get(key) for r in ok])
             out.append(agg)
+    # paired comparison with the first model, seed by seed, in the other models' rows
+    for comp in paired(study, rows):
+        agg = next(a for a in out if a["speed_kmh"] == comp["speed_kmh"]
+                   and a["model"] == comp["model"])
+        agg["paired_ref"] = comp["ref"]
+        for key, d in comp["keys"].items():
+            for name, col in PAIRED_FIELDS:
+                agg[f"{key}_paired_{col}"] = d[name]
     return out
+
+
+# what each paired column holds: paired_difference's key -> column suffix
+PAIRED_FIELDS = (("n", "n"), ("mean_diff", "diff"), ("ci_low", "ci95_low"),
+                 ("ci_high", "ci95_high"), ("n_pos", "n_larger"), ("n_neg", "n_smaller"))
+
+
+def paired(study: Study, rows: list[dict[str, Any]]) -> list[dict[str, Any]]:
+    """Each model against the first of ``study.models`` at each speed, seed by seed over
+    the seeds where both cases are ok (:func:`pcsim.metrics.paired_difference`, 95 %
+    Student-t interval, sign count).  Returns ``[{speed_kmh, model, ref, seeds,
+    keys: {metric: paired_difference(...)}}]``."""
+    models = study.params["models"]
+    if len(models) < 2:
+        return []
+    ref = models[0]
+    out = []
+    for speed in study.params["speeds_kmh"]:
+        by_seed = {(r["model"], r["seed"]): r for r in rows
+                   if r["speed_kmh"] == speed and r["status"] == "ok"}
+        for model in models[1:]:
+            seeds = [s for s in study.params["seeds"]
+                     if (ref, s) in by_seed and (model, s) in by_seed]
+            if not seeds:
+                continue
+            keys = {}
+            for key in PAIRED_KEYS:
+                a = [_num(by_seed[(ref, s)].get(key)) for s in seeds]
+                b = [_num(by_seed[(model, s)].get(key)) for s in seeds]
+                keys[key] = paired_difference(a, b)
+            out.append({"speed_kmh": speed, "model": model, "ref": ref, "seeds": seeds,
+                        "keys": keys})
+    return out
+
+
+def _num(v: Any) -> float:
+    return math.nan if v is None else float(v)

@@ -11,7 +11,7 @@ from typing import Any
 
 from pcsim.config import Config, ConfigError, load_config_dict
 from pcsim.config.core import _apply_overrides
-from pcsim.config.study import STUDY_SCHEMA
+from pcsim.config.study import STUDY_SCHEMA, moved_keys
 
 __all__ = ["Case", "Study", "load_study", "case_id"]
 
@@ -41,6 +41,15 @@ class Study:
     text: str                         # the study file as written
     base_text: str = ""               # the base case file as written ("" if inline only)
     model_configs: dict[str, Config] = field(default_factory=dict)
+
+    @property
+    def evaluation(self) -> dict[str, Any]:
+        """The [evaluation] section of the first model's case config (what the report's
+        header describes; a model may override it in its own cases)."""
+        cfg = next(iter(self.model_configs.values()), None)
+        if cfg is None:
+            return {}
+        return cfg.section("evaluation")
 
     def select(self, speeds=None, models=None, seeds=None) -> list[Case]:
         """Cases whose speed / model / seed are in the given lists (None = all).
@@ -149,6 +158,7 @@ def load_study(path: str | os.PathLike, overrides: Mapping[str, Any] | None = No
     case_over = {k: v for k, v in overrides.items() if not k.startswith("study.")}
     for key, value in study_over.items():
         study_raw[key.partition(".")[2]] = value
+    errors.extend(moved_keys("study", study_raw))
     if study_over or case_over:
         source += " with overrides"
     try:

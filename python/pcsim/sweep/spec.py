@@ -48,11 +48,10 @@ class Sweep:
 
     @property
     def eval_params(self) -> dict[str, Any]:
-        """The evaluation keys (those of [study]), as :func:`pcsim.study.evaluate.case_metrics`
-        takes them; with the case config, they decide whether a finished case is current."""
-        from pcsim.config.study import EVALUATION_PARAMS
-
-        return {p.name: self.params[p.name] for p in EVALUATION_PARAMS}
+        """Evaluation keys of the sweep itself: none any more. Each case is evaluated as its
+        config's [evaluation] section says, and that section is part of the case config
+        that decides whether a finished case is current."""
+        return {}
 
 
 def case_hash(overrides: Mapping[str, Any]) -> str:
@@ -183,6 +182,9 @@ def load_sweep(path: str | os.PathLike, overrides: Mapping[str, Any] | None = No
         raw[key.partition(".")[2]] = value
     if overrides:
         source += " with overrides"
+    from pcsim.config.study import moved_keys
+
+    errors.extend(moved_keys("sweep", raw))
     if isinstance(raw.get("seeds"), Mapping):
         seeds, errs = expand_range(raw["seeds"], "sweep.seeds")
         errors.extend(errs)

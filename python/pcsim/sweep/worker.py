@@ -22,13 +22,14 @@ SUMMARY, RESULTS = "summary.json", "results.nc"
 DONE_STATUSES = ("ok", "failed")
 
 
-def _metrics(case_dir: str, params: dict) -> tuple[dict, str]:
-    """Metrics of a finished run (the study's evaluation), or ({}, why not)."""
+def _metrics(case_dir: str, values: dict) -> tuple[dict, str]:
+    """Metrics of a finished run (the evaluation of its config's [evaluation]), or
+    ({}, why not)."""
     from pcsim.study.evaluate import case_metrics, read_case
 
     try:
         t, signals, _ = read_case(os.path.join(case_dir, RESULTS))
-        m = case_metrics(t, signals, params, "sweep")
+        m = case_metrics(t, signals, values)
     except (OSError, ValueError, KeyError) as exc:
         return {}, f"evaluation failed: {exc}"
     m.pop("spectrum", None)
@@ -67,7 +68,7 @@ def run_case(spec: dict[str, Any]) -> dict[str, Any]:
             summary["status"] = "interrupted"
             return {**summary, "sweep": record}
         if summary.get("status") == "ok":
-            record["metrics"], why = _metrics(out, spec["params"])
+            record["metrics"], why = _metrics(out, spec["values"])
             if why:
                 summary.update(status="failed", message=why)
     except KeyboardInterrupt:
