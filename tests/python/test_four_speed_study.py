@@ -20,7 +20,6 @@ def test_short_coupled_study(tmp_path):
     text = open(STUDY).read().replace('base = "chongqing_line3.toml"', f"base = {json.dumps(BASE)}")
     text = text.replace("seeds = [1, 2, 3, 4, 5]", "seeds = [1, 2]")
     text = text.replace("speeds_kmh = [20.0, 40.0, 60.0, 80.0]", "speeds_kmh = [80.0]")
-    text = text.replace("exclude_end_spans = 2 ", "exclude_end_spans = 1 ")  # spans 3-5
     text += "\n[busbar]\nn_spans = 6\nspan_length = 10.0\nelements_per_span = 20\n"
     study = tmp_path / "study.toml"
     study.write_text(text)

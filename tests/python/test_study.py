@@ -143,7 +143,7 @@ def test_short_study_end_to_end_through_the_cli(tmp_path):
         for ext in ("png", "svg"):
             assert (out / "plots" / f"{stem}.{ext}").stat().st_size > 1000
     report = (out / "report.md").read_text()
-    for heading in ("## Contact force", "## Rigid-flexible against rigid",
+    for heading in ("## Contact force", "## Paired comparison, seed by seed", "## Acceptance",
                     "## Comparison with the paper", "### Reason for the differences",
                     "## Solver statistics and wall times", "## Configuration",
                     "plots/spectrum_v80.png"):
@@ -197,7 +197,7 @@ def test_full_four_speed_study(tmp_path):
     rows = read_csv(out / "summary.csv")
     assert len(rows) == 8 and all(r["status"] == "ok" and r["n_ok"] == "5" for r in rows)
     report = (out / "report.md").read_text()
-    assert report.count("the rigid-flexible SD is") == 4
+    assert report.count("the rigid-flexible σ minus the rigid σ is") == 4
     assert "Table 1 (pantograph parameters) is missing" in report  # discrepancy_note
     # the paper's finding 1: the mean contact force is the static one at every speed
     for r in rows:

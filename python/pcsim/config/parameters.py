@@ -754,18 +754,21 @@ EVALUATION = Section(
     "Changing this section never makes results stale: a study re-evaluates its cases "
     "with `--report-only`.",
     (
-        Param("exclude_start_spans", int, "-", default=2, ge=0, doc=(
+        Param("exclude_start_spans", int, "-", default=1, ge=0, doc=(
             "Spans at the start of the busbar (x = 0 on) left out of the evaluated "
-            "section. EN 50318 practice evaluates an analysis section of whole spans away "
-            "from the model's ends, where the pantograph's entry transient and the line's "
-            "end conditions act. Default: 2 spans (20 m at 10 m spans): measured on the "
-            "study case (examples/chongqing_line3.toml), the entry transient of the car "
-            "and pantograph has decayed within them at 20 and 80 km/h (see the "
-            "contact-force-by-position plots of the study).")),
-        Param("exclude_end_spans", int, "-", default=2, ge=0, doc=(
-            "Spans at the end of the busbar left out of the evaluated section (end "
-            "reflections of the busbar, and the exit of the strip). Default: 2 spans, as "
-            "at the start (EN 50318 practice: a section clear of both ends).")),
+            "section, which is whole spans between supports, located by the contact "
+            "point's position. EN 50318 practice evaluates such an analysis section away "
+            "from the model's ends, where its end conditions act. Default 1 span: measured "
+            "on the study case (examples/chongqing_line3.toml, seed 1, 20 and 80 km/h), "
+            "the mean and SD of the filtered force per 2.5 m in the first span lie within "
+            "the range of the later spans' (the run starts from the static equilibrium in "
+            "steady motion: there is no entry transient to wait out), so one span, that "
+            "of the pinned end, is enough.")),
+        Param("exclude_end_spans", int, "-", default=1, ge=0, doc=(
+            "Spans at the end of the busbar left out of the evaluated section: the end's "
+            "reflections and the strip's exit; the section never reaches past the "
+            "busbar, so a sample beyond its end cannot enter. Default 1 span, as at the "
+            "start (EN 50318 practice: a section clear of both ends).")),
         Param("lowpass_hz", float, "Hz", default=20.0, ge=0.0, doc=(
             "Cut-off of the zero-phase low-pass (4th-order Butterworth, forward-backward) "
             "applied to the contact force, where the strip is on the busbar, before its "

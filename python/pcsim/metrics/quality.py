@@ -53,8 +53,9 @@ class Section:
         return self.last_span - self.first_span + 1
 
     def describe(self) -> str:
-        text = (f"spans {self.first_span + 1}-{self.last_span + 1} (x = {self.x_start:g} to "
-                f"{self.x_end:g} m, {self.n_spans} whole span(s))")
+        which = (f"span {self.first_span + 1}" if self.n_spans == 1 else
+                 f"spans {self.first_span + 1}-{self.last_span + 1}")
+        text = f"{which} (x = {self.x_start:g} to {self.x_end:g} m, {self.n_spans} whole span(s))"
         if not self.complete:
             text += (f"; spans {self.wanted[0] + 1}-{self.wanted[1] + 1} were asked for, "
                      "the run covers only these")

@@ -89,8 +89,10 @@ def evaluate_case(study: Study, case: Case, case_dir: str) -> dict[str, Any]:
     try:
         row.update(case_metrics(t, signals, case.config))
     except (ValueError, KeyError) as exc:
-        row.update(status="failed", message=f"evaluation failed: {exc}")
+        row.update(status="failed", message=f"evaluation failed: {str(exc).strip(chr(39))}")
         return row
+    row["section_first_span"] = row["section"]["first_span"]
+    row["section_last_span"] = row["section"]["last_span"]
     row["status"] = "ok"
     return row
 

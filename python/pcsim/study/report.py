@@ -6,22 +6,28 @@ import csv
 import datetime as _dt
 import io
 import math
+import os
 from typing import Any
 
 from pcsim.config.toml_writer import format_toml_value
 from pcsim.io._atomic import atomic_path
 
 from . import paper
-from .evaluate import PEAK_KEYS, STAT_KEYS
+from scipy import stats as _stats
+
+from .evaluate import PAIRED_FIELDS, PAIRED_KEYS, PEAK_KEYS, STAT_KEYS, paired
 from .spec import Study
 
 __all__ = ["SUMMARY_COLUMNS", "CASE_COLUMNS", "format_table", "write_csv", "write_report"]
 
 _METRICS = STAT_KEYS + PEAK_KEYS + ("wall_time_s", "steps")
 SUMMARY_COLUMNS = (["speed_kmh", "model", "status", "n_seeds", "n_ok", "not_ok"]
-                   + [c for k in _METRICS for c in (k, k + "_spread")])
+                   + [c for k in _METRICS for c in (k, k + "_spread")]
+                   + ["paired_ref"]
+                   + [f"{k}_paired_{col}" for k in PAIRED_KEYS for _, col in PAIRED_FIELDS])
 CASE_COLUMNS = (["id", "speed_kmh", "model", "seed", "status", "message"] + list(_METRICS)
-                + ["peaks", "results_file"])
+                + ["accepted", "section_first_span", "section_last_span", "peaks",
+                   "results_file"])
 
 
 def _cell(value: Any) -> Any:
@@ -59,15 +65,19 @@ def _table(header: list[str], body: list[list[str]]) -> str:
 
 
 def _main_table(summary: list[dict[str, Any]]) -> str:
-    header = ["Speed, km/h", "Model", "Mean, N", "SD, N", "Max, N", "Min, N",
-              "Stat. max (mean+3σ), N", "Stat. min (mean-3σ), N", "Contact loss, %",
-              "Losses", "Seeds ok"]
+    header = ["Speed, km/h", "Model", "Fm, N", "σ, N", "σ/Fm", "Fmax, N", "Fmin, N",
+              "Fm+3σ, N", "Fm-3σ, N", "Loss, % of time", "Loss, % of distance", "Losses",
+              "Longest loss, ms", "Seeds ok"]
     body = []
     for s in summary:
         body.append([f"{s['speed_kmh']:g}", s["model"]]
+                    + [_pm(s[k], s[k + "_spread"]) for k in ("mean", "std")]
+                    + [_pm(s["std_over_mean"], s["std_over_mean_spread"], 4)]
                     + [_pm(s[k], s[k + "_spread"]) for k in
-                       ("mean", "std", "max", "min", "stat_max", "stat_min", "loss_percent")]
+                       ("max", "min", "stat_max", "stat_min", "loss_percent",
+                        "loss_percent_distance")]
                     + [_pm(s["loss_events"], s["loss_events_spread"], 1),
+                       _pm(1e3 * s["loss_longest_s"], 1e3 * s["loss_longest_s_spread"], 1),
                        f"{s['n_ok']}/{s['n_seeds']}" + (f" ({s['not_ok']})" if s["not_ok"] else "")])
     return _table(header, body)
 
@@ -86,15 +96,25 @@ def format_table(summary: list[dict[str, Any]]) -> str:
     return "\n".join(lines)
 
 
-def _exceeds(diff: float, spread: float) -> bool:
-    """Whether |pcsim - paper| is beyond both the seed spread and the paper's rounding."""
-    tol = max(spread if math.isfinite(spread) else 0.0, paper.ROUNDING)
+def _ci_half(spread: float, n: int) -> float:
+    """Half-width of the 95 % Student-t interval of a mean over n seeds with SD spread."""
+    if n < 2 or spread is None or not math.isfinite(spread):
+        return math.nan
+    return float(_stats.t.ppf(0.975, n - 1)) * spread / math.sqrt(n)
+
+
+def _exceeds(diff: float, spread: float, n: int) -> bool:
+    """Whether the paper's value lies outside the 95 % interval of pcsim's seed mean
+    (Student t over the n seeds), and beyond the paper's rounding."""
+    half = _ci_half(spread, n)
+    tol = max(half if math.isfinite(half) else 0.0, paper.ROUNDING)
     return abs(diff) > tol
 
 
 def _paper_tables(study: Study, summary: list[dict[str, Any]]) -> tuple[str, str, int]:
-    header = ["Speed, km/h", "Model", "Quantity", "pcsim", "Paper", "Diff", "Rel. diff",
-              "Beyond spread?"]
+    header = ["Speed, km/h", "Model", "Quantity", "pcsim (mean ± SD over seeds)",
+              "95 % interval of the mean", "Paper", "Diff", "Rel. diff",
+              "Paper outside the interval?"]
     body, flagged = [], 0
     for s in summary:
         ref = paper.contact_force(s["speed_kmh"], s["model"])
@@ -103,15 +123,18 @@ def _paper_tables(study: Study, summary: list[dict[str, Any]]) -> tuple[str, str
         for key, label in (("mean", "mean, N"), ("std", "SD, N"), ("max", "max, N"),
                            ("min", "min, N")):
             d = s[key] - ref[key]
-            beyond = _exceeds(d, s[key + "_spread"])
+            half = _ci_half(s[key + "_spread"], s["n_ok"])
+            beyond = _exceeds(d, s[key + "_spread"], s["n_ok"])
             flagged += beyond
             body.append([f"{s['speed_kmh']:g}", s["model"], label,
-                         _pm(s[key], s[key + "_spread"]), f"{ref[key]:.2f}", f"{d:+.2f}",
+                         _pm(s[key], s[key + "_spread"]),
+                         f"{s[key] - half:.2f} .. {s[key] + half:.2f}" if math.isfinite(half)
+                         else "-", f"{ref[key]:.2f}", f"{d:+.2f}",
                          f"{100 * d / ref[key]:+.1f} %", "**yes**" if beyond else "no"])
     cf = _table(header, body) if body else "_No case matches a paper table entry._"
 
     header = ["Speed, km/h", "Model", "Peak", "pcsim, Hz", "Paper, Hz", "Rel. diff",
-              "pcsim amplitude", "Paper amplitude", "Beyond spread?"]
+              "pcsim amplitude", "Paper amplitude", "Paper outside the interval?"]
     body = []
     for s in summary:
         ref = paper.spectral_peaks(s["speed_kmh"], s["model"])
@@ -123,7 +146,7 @@ def _paper_tables(study: Study, summary: list[dict[str, Any]]) -> tuple[str, str
             amp_ref = amps.get((s["speed_kmh"], s["model"]))
             if math.isfinite(f):
                 d = f - r
-                beyond = _exceeds(d, fs)
+                beyond = _exceeds(d, fs, s["n_ok"])
                 flagged += beyond
                 rel, flag = f"{100 * d / r:+.1f} %", "**yes**" if beyond else "no"
             else:
@@ -141,33 +164,131 @@ def _paper_tables(study: Study, summary: list[dict[str, Any]]) -> tuple[str, str
     return cf, peaks, flagged
 
 
-def _sd_statements(study: Study, summary: list[dict[str, Any]]) -> list[str]:
-    models = study.params["models"]
-    if not {"rigid", "rigid-flexible"} <= set(models):
-        return ["_The SD comparison needs models named 'rigid' and 'rigid-flexible'._"]
+_PAIRED_LABELS = {"mean": ("Fm", "N", 3), "std": ("σ", "N", 3), "max": ("Fmax", "N", 2),
+                  "min": ("Fmin", "N", 2), "stat_min": ("Fm-3σ", "N", 2),
+                  "loss_percent": ("loss", "% of time", 3),
+                  "low_peak_hz": ("low peak", "Hz", 3), "mid_peak_hz": ("mid peak", "Hz", 3)}
+
+
+def _paired_text(d: dict, digits: int) -> tuple[str, str, str]:
+    if d["n"] == 0:
+        return "-", "-", "-"
+    diff = f"{d['mean_diff']:+.{digits}f}"
+    ci = (f"{d['ci_low']:+.{digits}f} .. {d['ci_high']:+.{digits}f}"
+          if math.isfinite(d["ci_low"]) else "- (one pair)")
+    signs = f"{d['n_pos']} larger, {d['n_neg']} smaller" + (
+        f", {d['n_zero']} equal" if d["n_zero"] else "") + f" of {d['n']}"
+    return diff, ci, signs
+
+
+def _paired_section(study: Study, rows: list[dict[str, Any]]) -> list[str]:
+    comps = paired(study, rows)
+    if not comps:
+        return ["_A paired comparison needs two models with ok cases on the same seeds._", ""]
+    L = ["Both models run on the same irregularity seeds, so each seed gives a pair; the "
+         "difference is taken pair by pair (model minus the first model), its mean with "
+         "the 95 % Student-t interval over the pairs (scipy.stats.t) and the sign count. "
+         "'larger' / 'smaller' where the interval excludes zero, else 'not resolved' "
+         "(more seeds would be needed).", ""]
+    if not study.params["seed_key"]:
+        L += ["**No seed key: the seeds change nothing, so every 'pair' is the same two runs "
+              "again; the interval below has no meaning (set study.seed_key).**", ""]
+    for c in comps:
+        d = c["keys"]["std"]
+        diff, ci, signs = _paired_text(d, 3)
+        rel = (f", {100 * d['rel_mean_diff']:+.1f} % of the {c['ref']} σ"
+               if math.isfinite(d["rel_mean_diff"]) else "")
+        ref_text = ""
+        if study.params["reference"] == "paper":
+            pr = (paper.contact_force(c["speed_kmh"], c["ref"]),
+                  paper.contact_force(c["speed_kmh"], c["model"]))
+            if all(pr):
+                rd = pr[1]["std"] - pr[0]["std"]
+                ref_text = f"; paper: {rd:+.2f} N ({100 * rd / pr[0]['std']:+.0f} %)"
+        verdict = {"larger": "**larger**", "smaller": "**smaller**",
+                   "not resolved": "not resolved"}[d["verdict"]]
+        L.append(f"- {c['speed_kmh']:g} km/h: the {c['model']} σ minus the {c['ref']} σ is "
+                 f"{diff} N (95 % interval {ci} N{rel}), {signs} seed pairs: {verdict}"
+                 f"{ref_text}.")
+    L.append("")
+    body = []
+    for c in comps:
+        for key, d in c["keys"].items():
+            label, unit, digits = _PAIRED_LABELS[key]
+            diff, ci, signs = _paired_text(d, digits)
+            body.append([f"{c['speed_kmh']:g}", f"{c['model']} - {c['ref']}",
+                         f"{label}, {unit}", diff, ci, signs, d["verdict"]])
+    L += [_table(["Speed, km/h", "Pair", "Index", "Mean difference", "95 % interval",
+                  "Sign count", "Verdict"], body), ""]
+    return L
+
+
+def _acceptance_section(study: Study, rows: list[dict[str, Any]]) -> list[str]:
+    ok = [r for r in rows if r["status"] == "ok" and r.get("acceptance")]
+    if not ok:
+        return ["_No evaluated case._", ""]
+    crit = [a for a in ok[0]["acceptance"]]
+    L = ["Each run's indices against the limits of `[evaluation]` (EN 50367 style; "
+         "none of these standards is written for a monorail busbar, so every limit names "
+         "its source):", "",
+         _table(["Criterion", "Limit", "Source"],
+                [[a["criterion"], "not checked" if a["limit"] is None else
+                  f"{a['limit']:g} {a['unit'] if a['unit'] != '-' else ''}".strip(),
+                  a["source"] if a["limit"] is not None else "-"] for a in crit]), ""]
+    checked = [a["key"] for a in crit if a["limit"] is not None]
+    if not checked:
+        return L + ["_No limit set._", ""]
+    body = []
+    for speed in study.params["speeds_kmh"]:
+        for model in study.params["models"]:
+            group = [r for r in ok if r["speed_kmh"] == speed and r["model"] == model]
+            if not group:
+                continue
+            cells = []
+            for key in checked:
+                res = [next(a for a in r["acceptance"] if a["key"] == key) for r in group]
+                n_ok = sum(a["ok"] for a in res)
+                worst = (max if key.endswith("_max") or key.endswith("max_N") else min)(
+                    a["value"] for a in res)
+                cells.append(f"{'pass' if n_ok == len(res) else '**fail**'} {n_ok}/{len(res)} "
+                             f"(worst {worst:.4g})")
+            body.append([f"{speed:g}", model] + cells)
+    header = ["Speed, km/h", "Model"] + [next(a["criterion"] for a in crit if a["key"] == k)
+                                         for k in checked]
+    return L + ["Seeds passing, and the worst value over the seeds:", "",
+                _table(header, body), ""]
+
+
+def _per_span_section(study: Study, rows: list[dict[str, Any]]) -> list[str]:
+    ok = [r for r in rows if r["status"] == "ok" and r.get("per_span")]
+    if not ok:
+        return []
+    spans = [p["span"] for p in ok[0]["per_span"]]
+    body = []
+    for speed in study.params["speeds_kmh"]:
+        for model in study.params["models"]:
+            group = [r for r in ok if r["speed_kmh"] == speed and r["model"] == model]
+            if not group:
+                continue
+            cells = []
+            for k in spans:
+                v = [p["std"] for r in group for p in r["per_span"] if p["span"] == k]
+                m = [p["mean"] for r in group for p in r["per_span"] if p["span"] == k]
+                cells.append(f"{sum(m) / len(m):.2f} / {sum(v) / len(v):.2f}" if v else "-")
+            body.append([f"{speed:g}", model] + cells)
+    return ["Fm / σ in N of each span of the section (support to support), mean over the "
+            "seeds:", "", _table(["Speed, km/h", "Model"] + [f"span {k}" for k in spans],
+                                 body), ""]
+
+
+def _resolutions(study: Study, rows: list[dict[str, Any]]) -> str:
     out = []
     for speed in study.params["speeds_kmh"]:
-        by = {s["model"]: s for s in summary if s["speed_kmh"] == speed and s["n_ok"]}
-        if "rigid" not in by or "rigid-flexible" not in by:
-            out.append(f"- {speed:g} km/h: not both models evaluated.")
-            continue
-        a, b = by["rigid"], by["rigid-flexible"]
-        d = b["std"] - a["std"]
-        spread = math.hypot(*(x if math.isfinite(x) else 0.0
-                              for x in (a["std_spread"], b["std_spread"])))
-        verdict = "smaller" if d < 0 else ("larger" if d > 0 else "equal")
-        sig = (" (beyond the combined seed spread "
-               f"{spread:.3f} N)" if abs(d) > spread else
-               f" (within the combined seed spread {spread:.3f} N)")
-        ref = (paper.contact_force(speed, "rigid"), paper.contact_force(speed, "rigid-flexible"))
-        ref_text = ""
-        if all(ref) and study.params["reference"] == "paper":
-            rd = ref[1]["std"] - ref[0]["std"]
-            ref_text = f"; paper: {rd:+.2f} N ({100 * rd / ref[0]['std']:+.0f} %)"
-        out.append(f"- {speed:g} km/h: the rigid-flexible SD is **{verdict}** than the rigid "
-                   f"one: {b['std']:.3f} vs {a['std']:.3f} N, {d:+.3f} N "
-                   f"({100 * d / a['std']:+.1f} %){sig}{ref_text}.")
-    return out
+        res = [r["spectrum_resolution_hz"] for r in rows if r["speed_kmh"] == speed
+               and r["status"] == "ok" and r.get("spectrum_resolution_hz")]
+        if res:
+            out.append(f"{speed:g} km/h: {min(res):.3f} Hz")
+    return "; ".join(out)
 
 
 def write_report(path: str, study: Study, summary: list[dict[str, Any]],
@@ -175,6 +296,9 @@ def write_report(path: str, study: Study, summary: list[dict[str, Any]],
                  run_info: dict[str, Any]) -> None:
     """report.md: tables, figures, paper comparison, solver statistics, the full config."""
     p = study.params
+    ev = study.evaluation
+    first = next((r for r in rows if r["status"] == "ok"), None)
+    sec_text = first["section"]["text"] if first else "(no case evaluated)"
     L: list[str] = ["# pcsim study report", ""]
     if p["description"]:
         L += [p["description"], ""]
@@ -184,12 +308,19 @@ def write_report(path: str, study: Study, summary: list[dict[str, Any]],
           f"- cases: {len(rows)} ({sum(r['status'] == 'ok' for r in rows)} ok); run now: "
           f"{run_info.get('n_run', 0)}, wall time of this invocation "
           f"{run_info.get('wall_s', float('nan')):.1f} s with {run_info.get('workers')} worker(s)",
-          f"- evaluation window: from {p['window_start_s']:g} s to "
-          f"{'the end of each run' if not p['window_end_s'] else '%g s' % p['window_end_s']}; "
-          f"contact force {'low-pass filtered at %g Hz (4th-order Butterworth, zero-phase)' % p['lowpass_hz'] if p['lowpass_hz'] else 'unfiltered'}; "
-          f"contact lost where force <= {p['loss_threshold_N']:g} N",
+          f"- evaluated section (by the contact point's position, `[evaluation]`, as "
+          f"`pcsim run` evaluates): {sec_text}; "
+          f"evaluation.exclude_start_spans = {ev.get('exclude_start_spans')}, "
+          f"exclude_end_spans = {ev.get('exclude_end_spans')} (EN 50318 practice: whole "
+          f"spans clear of the line's ends)",
+          f"- contact force "
+          f"{'low-pass filtered at %g Hz (4th-order Butterworth, zero-phase)' % ev['lowpass_hz'] if ev.get('lowpass_hz') else 'unfiltered'} "
+          f"where the strip is on the busbar, then cut to the section; contact lost where "
+          f"force <= {ev.get('loss_threshold_N', 0):g} N (loss times interpolated between "
+          "samples)",
           f"- spread: SD over the seeds {p['seeds']} (ddof = 1; '-' for one seed); "
           f"seed key: {('`' + p['seed_key'] + '`') if p['seed_key'] else 'none (the seeds change nothing in this model, so the spread is zero)'}",
+          f"- spectrum resolution (1 / time in the section): {_resolutions(study, rows) or '-'}",
           ""]
     L += ["## Models", ""]
     for m in p["models"]:
@@ -197,22 +328,28 @@ def write_report(path: str, study: Study, summary: list[dict[str, Any]],
         over = ", ".join(f"`{k} = {format_toml_value(v)}`" for k, v in spec["overrides"].items())
         L.append(f"- **{m}**: {spec['note'] or '(no note)'}; overrides: {over or 'none'}")
     L += ["", "## Contact force (cf. the paper's Tables 4-7)", "",
-          "Value ± SD over the seeds.", "", _main_table(summary), ""]
-    L += ["## Rigid-flexible against rigid: SD of the contact force", ""]
-    L += _sd_statements(study, summary) + [""]
+          "Value ± SD over the seeds, over the evaluated section.", "",
+          _main_table(summary), ""]
+    L += _per_span_section(study, rows)
+    L += ["## Acceptance", ""] + _acceptance_section(study, rows)
+    L += ["## Paired comparison, seed by seed", ""] + _paired_section(study, rows)
 
     flagged = 0
     if p["reference"] == "paper":
         cf, peaks, flagged = _paper_tables(study, summary)
         L += ["## Comparison with the paper", "", f"Reference: {paper.CITATION}.", "",
-              "'Beyond spread?' is yes where |pcsim - paper| exceeds both the seed spread "
-              f"and the paper's rounding ({paper.ROUNDING} N or Hz).", "",
+              "'Paper outside the interval?' is yes where the paper's value lies outside the "
+              "95 % Student-t interval of pcsim's mean over the seeds and beyond the paper's "
+              f"rounding ({paper.ROUNDING} N or Hz).", "",
               "### Contact force (Tables 4-7)", "", cf, "",
               "### Spectral peaks of the head acceleration (Figs. 18-21)", "",
-              f"Low band {p['low_peak_band_hz']} Hz, mid band {p['mid_peak_band_hz']} Hz; "
-              "amplitudes in the unit of the signal (the paper states none).", "", peaks, ""]
+              f"Low band {ev.get('low_peak_band_hz')} Hz, mid band {ev.get('mid_peak_band_hz')} "
+              "Hz; peak frequencies and amplitudes interpolated between the bins (exact for "
+              "one sine with the Hann window), one peak per resonance; amplitudes in the "
+              "unit of the signal (the paper states none).", "", peaks, ""]
         L += ["### Reason for the differences", "",
-              f"{flagged} value(s) differ from the paper by more than the seed spread.", ""]
+              f"{flagged} value(s) differ from the paper beyond the 95 % interval of the "
+              "seed mean.", ""]
         note = p["discrepancy_note"].strip()
         L += ["<!-- from study.discrepancy_note in the study config -->",
               f"> {note}" if note else
@@ -220,17 +357,28 @@ def write_report(path: str, study: Study, summary: list[dict[str, Any]],
               ""]
 
     L += ["## Spectral peaks per case", "",
-          f"Main peaks (up to {p['n_peaks']}, prominence >= {p['peak_prominence']:g} of the "
-          f"band maximum) in 0-{p['spectrum_fmax_hz']:g} Hz of `{p['spectrum_signal']}`. "
+          f"Main peaks (up to {ev.get('n_peaks')}, prominence >= {ev.get('peak_prominence', 0):g} "
+          f"of the band maximum, one per resonance) in 0-{ev.get('spectrum_fmax_hz', 0):g} Hz "
+          f"of `{ev.get('spectrum_signal')}`, over the time in the section. "
           + next((r["spectrum"] + "." for r in rows if r.get("spectrum")), ""), "",
-          _table(["Case", "Status", "Peaks (Hz: amplitude)"],
-                 [[r["id"], r["status"], _cell(r.get("peaks")) or "-"] for r in rows]), ""]
+          _table(["Case", "Status", "Resolution, Hz", "Peaks (Hz: amplitude)"],
+                 [[r["id"], r["status"],
+                   f"{r['spectrum_resolution_hz']:.3f}" if r.get("spectrum_resolution_hz")
+                   else "-", _cell(r.get("peaks")) or "-"] for r in rows]), ""]
 
     L += ["## Figures", ""]
+    plot_dir = os.path.join(os.path.dirname(path), "plots")
     for key, files in figures.items():
         png = next((f for f in files if f.endswith(".png")), files[0])
-        L += [f"### {key}", "", f"![{key}]({png})", "",
-              "Also: " + ", ".join(f"[{f.rsplit('.', 1)[1]}]({f})" for f in files), ""]
+        caption = ""
+        cap_path = os.path.join(plot_dir, key + ".txt")
+        if os.path.exists(cap_path):
+            with open(cap_path, encoding="utf-8") as fh:
+                caption = fh.read().strip()
+        L += [f"### {key}", "", f"![{key}]({png})", ""]
+        if caption:
+            L += [f"_{caption}_", ""]
+        L += ["Also: " + ", ".join(f"[{f.rsplit('.', 1)[1]}]({f})" for f in files), ""]
 
     L += ["## Solver statistics and wall times", "",
           _table(["Case", "Status", "Wall s", "Steps", "Residual evals", "Jacobian evals",
