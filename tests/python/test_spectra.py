@@ -153,3 +153,58 @@ def test_bad_input_is_named():
     with pytest.raises(ValueError, match="fmin, fmax"):
         find_spectral_peaks(s, fmin=3.0, fmax=1.0)
     assert find_spectral_peaks(amplitude_spectrum(t, np.zeros_like(t))) == []
+
+
+# -- peak interpolation and one peak per resonance (issue 13) ---------------------------
+
+@pytest.mark.parametrize("offset", [0.1, 0.25, 0.37, 0.5, 0.8])
+def test_peak_between_bins_is_interpolated_within_1_percent_of_the_resolution(offset):
+    t = record()
+    df = 1.0 / T
+    f0 = 9.0 + offset * df  # between bins
+    spec = amplitude_spectrum(t, 1.7 * np.sin(2 * np.pi * f0 * t + 0.4), detrend="none")
+    (pk,) = find_spectral_peaks(spec, fmin=5.0, fmax=15.0, n=1)
+    assert abs(pk.frequency - f0) < 0.01 * spec.resolution_hz
+    assert abs(pk.bin_frequency - f0) >= min(offset, 1 - offset) * df - 1e-12  # the bin alone
+    # the Hann scalloping loss (up to 15 %) is undone with the interpolated offset
+    assert pk.value == pytest.approx(1.7, rel=2e-3)
+    assert abs(pk.value - 1.7) < abs(pk.bin_value - 1.7) / 3
+
+
+def test_other_tapers_interpolate_to_better_than_a_tenth_of_a_bin():
+    # (not the flat-top window: flat on purpose, it is for amplitudes, not frequencies)
+    t = record()
+    f0 = 9.0 + 0.3 / T
+    for taper in ("blackman", "hamming"):
+        spec = amplitude_spectrum(t, np.sin(2 * np.pi * f0 * t), detrend="none", taper=taper)
+        (pk,) = find_spectral_peaks(spec, fmin=5.0, fmax=15.0, n=1)
+        assert abs(pk.frequency - f0) < 0.1 * spec.resolution_hz, taper
+
+
+def _resonance(f, fn, zeta):
+    r = f / fn
+    return 1.0 / np.sqrt((1 - r ** 2) ** 2 + (2 * zeta * r) ** 2)
+
+
+def test_one_resonance_gives_one_peak_however_rippled():
+    from pcsim.metrics import Spectrum
+
+    f = np.arange(0, 50.0, 0.05)
+    # a 9.2 Hz resonance (5 % damping: half-power band 0.92 Hz, 18 bins) with a ripple of
+    # 6 bins, as a finite record leaves on it
+    v = _resonance(f, 9.2, 0.05) * (1 + 0.04 * np.sin(2 * np.pi * f / 0.3))
+    spec = Spectrum(frequency=f, value=v, kind="amplitude", resolution_hz=0.05, fs=100.0,
+                    n_samples=2000, duration_s=20.0, window="hann", detrend="none")
+    from scipy.signal import find_peaks
+
+    top = v.max()
+    near = [i for i in find_peaks(v, prominence=0.05 * top * 0.01)[0] if 8.5 < f[i] < 10.0]
+    assert len(near) >= 2  # the ripple makes several local maxima on the resonance
+    peaks = find_spectral_peaks(spec, fmin=1.0, fmax=30.0, prominence=0.0005)
+    assert [round(p.bin_frequency, 2) for p in peaks if 8.0 < p.frequency < 10.5] == [
+        round(f[np.argmax(v)], 2)]
+    # two resonances far apart stay two
+    v2 = _resonance(f, 9.2, 0.05) + 0.5 * _resonance(f, 16.0, 0.05)
+    spec2 = Spectrum(**{**spec.__dict__, "value": v2})
+    found = find_spectral_peaks(spec2, fmin=1.0, fmax=30.0)
+    assert [round(p.frequency) for p in found] == [9, 16]

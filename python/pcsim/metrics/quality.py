@@ -63,13 +63,16 @@ class Section:
 
 
 def evaluation_section(supports: Any, exclude_start: int, exclude_end: int,
-                       covered: tuple[float, float] | None = None) -> Section:
+                       covered: tuple[float, float] | None = None,
+                       step: float = 0.0) -> Section:
     """The whole spans evaluated.
 
     ``supports``: support positions in m, increasing (span i lies between supports i and
     i + 1).  ``exclude_start`` / ``exclude_end``: spans left out at the start / end of
     the busbar.  ``covered``: ``(x_first, x_last)`` reached by the contact point in the
-    record; the section is cut to the whole spans inside it.  Raises ValueError naming
+    record; the section is cut to the whole spans inside it, a span counting as whole
+    when the record reaches within ``step`` (the sample spacing in m) of its supports:
+    the exact exit time is not on the output grid.  Raises ValueError naming
     ``evaluation.exclude_*_spans`` when no whole span is left.
     """
     s = _as_1d("supports", supports)
@@ -88,7 +91,7 @@ def evaluation_section(supports: Any, exclude_start: int, exclude_end: int,
     if covered is not None:
         x0, x1 = (float(v) for v in covered)
         # rounding of the position signal (x0 + v t on the output grid) must not lose a span
-        tol = 1e-9 * max(1.0, abs(s[-1]))
+        tol = max(1e-9 * max(1.0, abs(s[-1])), float(step))
         while a <= b and s[a] < x0 - tol:
             a += 1
         while b >= a and s[b + 1] > x1 + tol:
@@ -186,7 +189,8 @@ def collection_quality(t: Any, f: Any, x: Any, supports: Any, *, exclude_start: 
         raise ValueError(f"x: the contact point is on the busbar ({s[0]:g} to {s[-1]:g} m) "
                          f"at {np.count_nonzero(on)} sample(s)")
     t_on, f_on, x_on = t[on], f[on], x[on]
-    sec = evaluation_section(s, exclude_start, exclude_end, (x_on[0], x_on[-1]))
+    sec = evaluation_section(s, exclude_start, exclude_end, (x_on[0], x_on[-1]),
+                             step=float(np.max(np.diff(x_on))))
     if lowpass_hz is not None:
         f_on = _lowpass(t_on, f_on, lowpass_hz)
     inside = (x_on >= sec.x_start) & (x_on <= sec.x_end)
