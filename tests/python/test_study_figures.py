@@ -1,0 +1,93 @@
+"""Every figure of a study report rendered, with data on every axes, units on the axes and a
+caption; and the study's table, `pcsim run`'s summary.json and the paired comparison all
+from the one evaluation (issue 13)."""
+
+import csv
+import json
+import re
+
+import pytest
+
+from pcsim.study import load_study, run_study
+from pcsim.study import plots as plots_mod
+
+from test_study import SHORT
+
+
+@pytest.fixture(scope="module")
+def study_out(tmp_path_factory):
+    tmp = tmp_path_factory.mktemp("figs")
+    path = tmp / "study.toml"
+    path.write_text(SHORT)
+    captured = []
+    real_save = plots_mod._save
+
+    def spy(fig, out_dir, stem, caption):
+        captured.append((stem, fig, caption))
+        return real_save(fig, out_dir, stem, caption)
+
+    mp = pytest.MonkeyPatch()
+    mp.setattr(plots_mod, "_save", spy)
+    try:
+        res = run_study(load_study(path), str(tmp / "out"), workers=2)
+    finally:
+        mp.undo()
+    return tmp / "out", res, captured
+
+
+_UNIT = re.compile(r", (N|m|Hz|km/h|%|m/s\^2|s)\b|share .*, %")
+
+
+def test_every_figure_has_data_units_and_a_caption(study_out):
+    out, res, captured = study_out
+    stems = [s for s, _, _ in captured]
+    assert sorted(stems) == sorted(res["figures"])
+    for kind in ("contact_force_v80", "difference_v80", "histogram_v80", "spectrum_v80",
+                 "mean_sd_vs_speed"):
+        assert kind in stems, kind
+    for stem, fig, caption in captured:
+        for ax in fig.axes:
+            assert ax.has_data(), f"{stem}: empty axes"
+            for label in (ax.get_xlabel(), ax.get_ylabel()):
+                assert _UNIT.search(label), f"{stem}: no unit in {label!r}"
+        assert len(caption) > 60 and ("seed" in caption), stem
+        assert "section" in caption or stem == "mean_sd_vs_speed", stem
+        assert (out / "plots" / f"{stem}.txt").read_text().strip() == caption
+        for ext in ("png", "svg"):
+            assert (out / "plots" / f"{stem}.{ext}").stat().st_size > 1000
+    spectrum = dict((s, f) for s, f, _ in captured)["spectrum_v80"]
+    assert spectrum.axes[0].get_ylabel().endswith("m/s^2")  # the signal's unit, from the file
+    report = (out / "report.md").read_text()
+    for stem, _, caption in captured:
+        assert f"plots/{stem}.png" in report and caption in report
+
+
+def test_run_summary_study_table_and_catalog_agree(study_out):
+    out, res, _ = study_out
+    with open(out / "cases.csv", newline="") as fh:
+        cases = list(csv.DictReader(fh))
+    for c in cases:
+        s = json.loads((out / "cases" / c["id"] / "summary.json").read_text())["contact_force"]
+        for k in ("mean", "std", "max", "min", "loss_percent", "mid_peak_hz"):
+            if s[k] is None:  # no peak in the band: NaN, written empty / null
+                assert c[k] == "", k
+            else:
+                assert float(c[k]) == s[k], k
+        assert s["section"]["first_span"] == int(c["section_first_span"]) == 2
+        assert s["lowpass_hz"] == 20.0
+
+
+def test_summary_csv_carries_the_paired_comparison(study_out):
+    out, res, _ = study_out
+    with open(out / "summary.csv", newline="") as fh:
+        rows = {r["model"]: r for r in csv.DictReader(fh)}
+    rf, rigid = rows["rigid-flexible"], rows["rigid"]
+    assert rf["paired_ref"] == "rigid" and rigid["paired_ref"] == ""
+    assert int(rf["std_paired_n"]) == 2
+    # no seed key here: each pair is the same two runs, so the difference is exact
+    assert float(rf["std_paired_diff"]) == pytest.approx(float(rf["std"]) - float(rigid["std"]),
+                                                         rel=1e-12)
+    assert int(rf["std_paired_n_larger"]) + int(rf["std_paired_n_smaller"]) == 2
+    report = (out / "report.md").read_text()
+    assert "within the combined seed spread" not in report
+    assert "No seed key: the seeds change nothing" in report
