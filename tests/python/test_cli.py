@@ -89,10 +89,14 @@ def test_run_ok_writes_results_and_summary(fake_model, config_file, tmp_path, ca
     import pcsim
     assert summary["pcsim_version"] == pcsim.__version__
     stats = summary["contact_force"]
-    assert stats["window"] == pytest.approx([0.1 * time[-1], time[-1]])  # first 10 % skipped
-    assert stats["mean"] == pytest.approx(100.0, abs=0.1)
+    # by position ([evaluation] defaults): the 2 s at 20 m/s reach x = 40 m of the 10 m
+    # spans; the first span is left out, so spans 2-4, entered at t = 0.5 s
+    assert stats["section"]["first_span"] == 2 and stats["section"]["last_span"] == 4
+    assert stats["window"] == pytest.approx([0.5, 2.0])
+    # 7.5 periods of the 5 Hz sine in the section: its mean is 100 - 40 / (15 pi) N
+    assert stats["mean"] == pytest.approx(100.0 - 40.0 / (15.0 * math.pi), abs=0.1)
     assert stats["std"] == pytest.approx(20.0 / math.sqrt(2), rel=1e-2)
-    assert "10%" in stats["note"]
+    assert "exclude_start_spans = 1" in stats["note"] and "low-pass 20 Hz" in stats["note"]
     assert capsys.readouterr().err == ""  # --quiet
 
 

@@ -101,8 +101,8 @@ def _in_range_value(param, n_masses):
     """An accepted value: near the default or extreme (denormal, huge, zero...)."""
     if param.type is bool:
         return st.booleans()
-    if param.type is str:
-        return st.sampled_from(param.choices)
+    if param.type is str:  # an enumeration, or free text (signal names: the default)
+        return st.sampled_from(param.choices) if param.choices else st.just(param.default)
     if param.type is int:
         small = [v for v in range(0, 9) if not param.validate(v)[1]]
         return st.sampled_from(small + _in_range(param, HUGE_INTS))
