@@ -1,6 +1,6 @@
 """Command-line interface: ``pcsim run CONFIG --out DIR``, ``pcsim check CONFIG``,
-``pcsim modes CONFIG``, ``pcsim study STUDY --out DIR``, ``pcsim sweep SWEEP --out DIR``
-and ``pcsim sweep-plot DIR --x PARAM --y METRIC``.
+``pcsim modes CONFIG``, ``pcsim study STUDY --out DIR``, ``pcsim sweep SWEEP --out DIR``,
+``pcsim sweep-plot DIR --x PARAM --y METRIC`` and ``pcsim export RUN --csv|--mat``.
 
 Exit codes of ``run``: 0 ok, 1 simulation failed (output files are still
 written), 2 invalid configuration or usage (also a configuration whose memory
@@ -274,7 +274,8 @@ def run_to_directory(cfg: Config, out: str, *, config_path: str,
         signals["state"], units["state"] = states, "SI (per state component)"
         long_names["state"] = "full state vector"
     try:
-        write_results(results_path, res.time, signals, units, long_names=long_names, attrs={
+        write_results(results_path, res.time, signals, units, long_names=long_names,
+                      solver_stats=dict(res.stats), attrs={
             "status": status,
             "message": message,
             "config": cfg.to_toml(),
@@ -393,6 +394,23 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
     return code
 
 
+def _cmd_export(args: argparse.Namespace) -> int:
+    from pcsim.io.export import export_run
+
+    try:
+        res = export_run(args.run, to_csv=args.csv, to_mat=args.mat, out_dir=args.out)
+    except (OSError, ValueError) as exc:
+        print(f"pcsim: {exc}", file=sys.stderr)
+        return EXIT_USAGE
+    for key in ("csv", "mat"):
+        if res[key]:
+            print(res[key])
+    if res["left_out"]:
+        print(f"pcsim: not in the CSV (2-D): {', '.join(res['left_out'])}; see --mat",
+              file=sys.stderr)
+    return EXIT_OK
+
+
 def _cmd_sweep_plot(args: argparse.Namespace) -> int:
     from pcsim.sweep import plot_sweep
 
@@ -501,6 +519,17 @@ def build_parser() -> argparse.ArgumentParser:
     splot.add_argument("--output", "-o", metavar="FILE",
                        help="image file (.png or .svg; default DIR/plots/METRIC_vs_PARAM.png)")
     splot.set_defaults(func=_cmd_sweep_plot)
+
+    export = commands.add_parser(
+        "export", help="write a run's results as CSV (units in the headers) or MATLAB .mat",
+        description="Export RUN (a `pcsim run` output directory or its results.nc) as "
+                    "results.csv (one column per signal, header 'name [unit]') and/or "
+                    "results.mat (scipy.io.savemat: signals, time, units, attributes).")
+    export.add_argument("run", metavar="RUN", help="run directory or results.nc")
+    export.add_argument("--csv", action="store_true", help="write results.csv")
+    export.add_argument("--mat", action="store_true", help="write results.mat")
+    export.add_argument("--out", "-o", metavar="DIR", help="directory (default: RUN's)")
+    export.set_defaults(func=_cmd_export)
 
     modes = commands.add_parser(
         "modes", help="natural frequencies of the configured busbar on its supports",

@@ -3,13 +3,23 @@
 NetCDF-3 needs no extra dependency and opens without pcsim in any NetCDF
 tool (``ncdump``, ncview, xarray, MATLAB, ...).  Layout:
 
-* dimension ``time``; variable ``time`` (s);
+* dimension ``time``; variable ``time`` (s, ``axis = "T"``);
 * one float64 variable per signal over ``time`` (or ``time`` x
   ``<name>_index`` for 2-D signals such as the full state), each with
   ``units`` and ``long_name`` attributes;
-* global attributes ``pcsim_version``, ``config`` (full TOML text),
-  ``created`` (UTC, ISO 8601), ``status`` (``ok``/``failed``/``interrupted``),
-  ``message``, plus any extra ones given.
+* the contact point's position ``contact_x`` (when the run has one) is an auxiliary
+  coordinate (CF Conventions §5): every other 1-D signal names it in its
+  ``coordinates`` attribute, so xarray and CF tools offer the signals against the
+  position along the busbar as well as against time;
+* global attributes ``Conventions`` (``CF-1.8``), ``title``, ``source``,
+  ``pcsim_version``, ``config`` (full TOML text), ``created`` (UTC, ISO 8601),
+  ``status`` (``ok``/``failed``/``interrupted``), ``message``, the solver statistics as
+  ``solver_<counter>`` (numbers; given with ``solver_stats``), plus any extra ones given.
+
+Variable names follow CF (letters, digits, underscores): a signal name with a hyphen
+(the vehicle's tire names, e.g. ``car_front_bogie_guiding-front-left_Fy``) is written
+with underscores instead (``car_front_bogie_guiding_front_left_Fy``), its original
+name kept in the variable's ``pcsim_name`` attribute.
 
 Text attributes are stored as UTF-8 bytes (NetCDF-3 ``char``).
 """
@@ -28,9 +38,16 @@ from scipy.io import netcdf_file
 
 from ._atomic import atomic_path
 
-__all__ = ["STATUSES", "read_results", "write_results"]
+__all__ = ["STATUSES", "CONVENTIONS", "POSITION", "cf_name", "read_results", "write_results"]
 
 STATUSES = ("ok", "failed", "interrupted")
+CONVENTIONS = "CF-1.8"
+POSITION = "contact_x"  # the contact point's position, an auxiliary coordinate
+
+
+def cf_name(name: str) -> str:
+    """A signal name as a CF variable name: hyphens become underscores."""
+    return name.replace("-", "_")
 
 # NetCDF-3 names: letter or underscore first, then letters, digits, _.@+-
 _NAME = re.compile(r"[A-Za-z_][A-Za-z0-9_.@+-]*")
@@ -66,7 +83,8 @@ def _attr_value(name: str, value: Any) -> Any:
 
 def write_results(path: str | os.PathLike, time: Any, signals: Mapping[str, Any],
                   units: Mapping[str, str], attrs: Mapping[str, Any] | None = None,
-                  long_names: Mapping[str, str] | None = None) -> None:
+                  long_names: Mapping[str, str] | None = None,
+                  solver_stats: Mapping[str, Any] | None = None) -> None:
     """Write a results file atomically (temporary file + ``os.replace``).
 
     Parameters
@@ -80,6 +98,8 @@ def write_results(path: str | os.PathLike, time: Any, signals: Mapping[str, Any]
         ``config`` and ``message`` are filled in when missing.
     long_names : optional name -> description; defaults to the name with
         underscores replaced by spaces.
+    solver_stats : the run's solver counters and timings, written as global
+        attributes ``solver_<name>`` (numbers only; others are left out).
     """
     time = np.asarray(time, dtype=np.float64)
     if time.ndim != 1:
@@ -88,10 +108,16 @@ def write_results(path: str | os.PathLike, time: Any, signals: Mapping[str, Any]
     long_names = dict(long_names or {})
 
     arrays = {}
+    original: dict[str, str] = {}
     for name, values in signals.items():
         _check_name(name, f"signals[{name!r}]")
         if name == "time":
             raise ValueError("signals['time']: name is reserved for the time axis")
+        cf = cf_name(name)
+        if cf in original:
+            raise ValueError(f"signals[{name!r}]: is {cf!r} as a CF name, like "
+                             f"signals[{original[cf]!r}]")
+        original[cf] = name
         data = np.asarray(values, dtype=np.float64)
         if data.ndim not in (1, 2) or data.shape[0] != n:
             raise ValueError(f"signals[{name!r}]: expected shape ({n},) or ({n}, k) "
@@ -105,6 +131,9 @@ def write_results(path: str | os.PathLike, time: Any, signals: Mapping[str, Any]
         raise ValueError(f"units: given for unknown signal(s) {', '.join(map(str, extra))}")
 
     attributes: dict[str, Any] = {
+        "Conventions": CONVENTIONS,
+        "title": "pcsim run: pantograph - busbar (rigid catenary) contact simulation",
+        "source": f"pcsim {_pcsim_version()}",
         "pcsim_version": _pcsim_version(),
         "created": _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds"),
         "status": "ok",
@@ -112,6 +141,9 @@ def write_results(path: str | os.PathLike, time: Any, signals: Mapping[str, Any]
         "config": "",
     }
     attributes.update(attrs or {})
+    for key, value in (solver_stats or {}).items():
+        if isinstance(value, numbers.Real):  # counters and timings; lists etc. left out
+            attributes[f"solver_{key}"] = value
     if attributes["status"] not in STATUSES:
         raise ValueError(f"attrs['status']: must be one of {', '.join(STATUSES)}, "
                          f"got {attributes['status']!r}")
@@ -129,16 +161,23 @@ def write_results(path: str | os.PathLike, time: Any, signals: Mapping[str, Any]
             nc.createDimension("time", n if n > 0 else None)
             var = nc.createVariable("time", "d", ("time",))
             var.units = b"s"
-            var.long_name = b"time"
+            var.long_name = b"time since the start of the run"
+            var.axis = b"T"
             var[:] = time
+            has_position = POSITION in arrays and arrays[POSITION].ndim == 1
             for name, data in arrays.items():
+                cf = cf_name(name)
                 dims: tuple[str, ...] = ("time",)
                 if data.ndim == 2:
-                    dims += (_check_name(f"{name}_index", f"signals[{name!r}]"),)
+                    dims += (_check_name(f"{cf}_index", f"signals[{name!r}]"),)
                     nc.createDimension(dims[1], data.shape[1])
-                var = nc.createVariable(name, "d", dims)
+                var = nc.createVariable(cf, "d", dims)
                 var.units = str(units[name]).encode("utf-8")
                 var.long_name = str(long_names.get(name, name.replace("_", " "))).encode("utf-8")
+                if cf != name:
+                    var.pcsim_name = name.encode("utf-8")
+                if has_position and data.ndim == 1 and name != POSITION:
+                    var.coordinates = POSITION.encode("utf-8")
                 if n > 0:
                     var[:] = data
         finally:
