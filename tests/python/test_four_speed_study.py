@@ -5,7 +5,7 @@ Checks what the issue asks of the results: the mean contact force equals the sta
 speed-independent head-acceleration peak is found near the calibrated head mode, and the report
 carries the comparison with the paper and the reason for the differences."""
 
-import csv
+from pcsim.study.report import read_csv
 import json
 import os
 import subprocess
@@ -28,7 +28,7 @@ def test_short_coupled_study(tmp_path):
                         "--quiet"], capture_output=True, text=True, timeout=600)
     assert p.returncode == 0, p.stderr
     with open(out / "summary.csv", newline="") as fh:
-        rows = {r["model"]: r for r in csv.DictReader(fh)}
+        rows = {r["model"]: r for r in read_csv(fh.name)}
     assert set(rows) == {"rigid", "rigid-flexible"}
     for r in rows.values():
         assert r["status"] == "ok" and r["n_ok"] == "2"
@@ -39,7 +39,7 @@ def test_short_coupled_study(tmp_path):
     assert "## Comparison with the paper" in report
     assert "Table 1 (pantograph parameters) is missing" in report
     with open(out / "cases.csv", newline="") as fh:
-        cases = list(csv.DictReader(fh))
+        cases = list(read_csv(fh.name))
     summaries = [json.loads((out / "cases" / c["id"] / "summary.json").read_text()) for c in cases]
     for s in summaries:
         assert abs(s["solver_stats"]["static_contact_force"] - 58.68) < 0.01

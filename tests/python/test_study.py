@@ -114,8 +114,10 @@ def test_aggregate_mean_and_spread_by_hand(tmp_path):
 
 
 def read_csv(path):
-    with open(path, newline="") as fh:
-        return list(csv.DictReader(fh))
+    """Rows keyed by column name: the headers carry units ("mean [N]"), stripped here."""
+    from pcsim.study.report import read_csv as read
+
+    return read(path)
 
 
 def test_short_study_end_to_end_through_the_cli(tmp_path):
@@ -127,6 +129,10 @@ def test_short_study_end_to_end_through_the_cli(tmp_path):
 
     rows = read_csv(out / "summary.csv")
     assert list(rows[0]) == SUMMARY_COLUMNS
+    header = (out / "summary.csv").read_text().splitlines()[0].split(",")
+    assert {"mean [N]", "std_spread [N]", "std_over_mean [1]", "loss_percent [%]",
+            "loss_longest_s [s]", "mid_peak_amp [m/s^2]", "std_paired_ci95_low [N]",
+            "std_paired_n_larger [1]", "speed_kmh [km/h]", "model"} <= set(header)
     assert [(r["speed_kmh"], r["model"], r["status"], r["n_ok"]) for r in rows] == [
         ("80.0", "rigid", "ok", "2"), ("80.0", "rigid-flexible", "ok", "2")]
     for r in rows:

@@ -2,7 +2,7 @@
 caption; and the study's table, `pcsim run`'s summary.json and the paired comparison all
 from the one evaluation (issue 13)."""
 
-import csv
+from pcsim.study.report import read_csv
 import json
 import re
 
@@ -65,7 +65,7 @@ def test_every_figure_has_data_units_and_a_caption(study_out):
 def test_run_summary_study_table_and_catalog_agree(study_out):
     out, res, _ = study_out
     with open(out / "cases.csv", newline="") as fh:
-        cases = list(csv.DictReader(fh))
+        cases = list(read_csv(fh.name))
     for c in cases:
         s = json.loads((out / "cases" / c["id"] / "summary.json").read_text())["contact_force"]
         for k in ("mean", "std", "max", "min", "loss_percent", "mid_peak_hz"):
@@ -80,7 +80,7 @@ def test_run_summary_study_table_and_catalog_agree(study_out):
 def test_summary_csv_carries_the_paired_comparison(study_out):
     out, res, _ = study_out
     with open(out / "summary.csv", newline="") as fh:
-        rows = {r["model"]: r for r in csv.DictReader(fh)}
+        rows = {r["model"]: r for r in read_csv(fh.name)}
     rf, rigid = rows["rigid-flexible"], rows["rigid"]
     assert rf["paired_ref"] == "rigid" and rigid["paired_ref"] == ""
     assert int(rf["std_paired_n"]) == 2

@@ -59,8 +59,10 @@ def pcsim(*args, timeout=TIMEOUT):
 
 
 def read_csv(path):
-    with open(path, newline="") as fh:
-        return list(csv.DictReader(fh))
+    """Rows keyed by column name: the headers carry units ("mean [N]"), stripped here."""
+    from pcsim.study.report import read_csv as read
+
+    return read(path)
 
 
 def without_timing(rows):

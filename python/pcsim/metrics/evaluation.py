@@ -99,14 +99,16 @@ def _limits(ev: Mapping[str, Any]) -> tuple[dict[str, Any], dict[str, str]]:
 
 
 def evaluate_run(t: Any, signals: Mapping[str, Any], values: Any,
-                 spectrum: bool = True) -> dict[str, Any]:
+                 spectrum: bool = True, units: Mapping[str, str] | None = None
+                 ) -> dict[str, Any]:
     """Evaluate a run: contact-force indices over the section, acceptance, spectral peaks.
 
     ``values``: the run's configuration (a Config or its ``to_dict()``).  Returns the
     dict of :func:`pcsim.metrics.collection_quality` plus ``acceptance`` (rows of
     :func:`pcsim.metrics.acceptance`), ``accepted`` (all set limits met), and with
     ``spectrum``: ``peaks`` (``[[Hz, amplitude], ...]``), the band peaks of
-    :data:`PEAK_KEYS`, ``spectrum`` (how it was computed) and ``spectrum_resolution_hz``.
+    :data:`PEAK_KEYS`, ``spectrum`` (how it was computed), ``spectrum_resolution_hz`` and
+    (given ``units``, the signals' units) ``spectrum_unit``.
     Raises KeyError naming ``evaluation.force_signal`` / ``spectrum_signal`` for a
     signal the run lacks, ValueError for a section that holds no whole span.
     """
@@ -128,6 +130,8 @@ def evaluate_run(t: Any, signals: Mapping[str, Any], values: Any,
     q["accepted"] = all(checked) if checked else None
     if spectrum:
         q.update(spectral_peaks(t, signals, ev, q["window"]))
+        if units:
+            q["spectrum_unit"] = units.get(ev["spectrum_signal"], "")
     return q
 
 

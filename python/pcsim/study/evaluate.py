@@ -32,10 +32,11 @@ def read_case(path: str) -> tuple[np.ndarray, dict, dict]:
     return t, signals, attrs
 
 
-def case_metrics(t: np.ndarray, signals: dict, values: Any) -> dict[str, Any]:
+def case_metrics(t: np.ndarray, signals: dict, values: Any,
+                 units: dict | None = None) -> dict[str, Any]:
     """The evaluation of a run (:func:`pcsim.metrics.evaluate_run`) by its config's
     [evaluation] section; ``values``: the case config (Config or its ``to_dict()``)."""
-    return evaluate_run(t, signals, values)
+    return evaluate_run(t, signals, values, units=units)
 
 
 def _without_evaluation(cfg: Config) -> dict:
@@ -73,7 +74,8 @@ def evaluate_case(study: Study, case: Case, case_dir: str) -> dict[str, Any]:
         row.update(status="failed", message=summary.get("message") or "no results file")
         return row
     try:
-        t, signals, attrs = read_case(res_path)
+        t, signals, attrs, units = read_results(res_path, return_units=True)
+        t, signals = uniform_grid(t, signals)
     except (OSError, ValueError, KeyError) as exc:
         row.update(status="failed", message=f"unreadable results.nc: {exc}")
         return row
@@ -87,7 +89,7 @@ def evaluate_case(study: Study, case: Case, case_dir: str) -> dict[str, Any]:
                                            "re-run this case")
         return row
     try:
-        row.update(case_metrics(t, signals, case.config))
+        row.update(case_metrics(t, signals, case.config, units))
     except (ValueError, KeyError) as exc:
         row.update(status="failed", message=f"evaluation failed: {str(exc).strip(chr(39))}")
         return row
@@ -121,6 +123,8 @@ def aggregate(study: Study, rows: list[dict[str, Any]]) -> list[dict[str, Any]]:
                 "status": "ok" if not bad else ("partial" if ok else "failed"),
                 "n_seeds": len(group), "n_ok": len(ok),
                 "not_ok": " ".join(f"s{r['seed']}:{r['status']}" for r in bad),
+                "spectrum_unit": next((r["spectrum_unit"] for r in ok
+                                       if r.get("spectrum_unit")), ""),
             }
             for key in STAT_KEYS + PEAK_KEYS + ("wall_time_s", "steps"):
                 agg[key], agg[key + "_spread"] = _mean_spread([r.get(key) for r in ok])

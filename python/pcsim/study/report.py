@@ -18,7 +18,8 @@ from scipy import stats as _stats
 from .evaluate import PAIRED_FIELDS, PAIRED_KEYS, PEAK_KEYS, STAT_KEYS, paired
 from .spec import Study
 
-__all__ = ["SUMMARY_COLUMNS", "CASE_COLUMNS", "format_table", "write_csv", "write_report"]
+__all__ = ["SUMMARY_COLUMNS", "CASE_COLUMNS", "COLUMN_UNITS", "format_table", "read_csv",
+           "strip_unit", "write_csv", "write_report"]
 
 _METRICS = STAT_KEYS + PEAK_KEYS + ("wall_time_s", "steps")
 SUMMARY_COLUMNS = (["speed_kmh", "model", "status", "n_seeds", "n_ok", "not_ok"]
@@ -38,15 +39,70 @@ def _cell(value: Any) -> Any:
     return "" if value is None else value
 
 
+# Units of the table columns (metrics, their spreads and paired differences); written
+# into each CSV header as "name [unit]", so that pandas and MATLAB users see them.
+COLUMN_UNITS = {"speed_kmh": "km/h", "seed": "1", "n_seeds": "1", "n_ok": "1",
+                "mean": "N", "std": "N", "std_over_mean": "1", "max": "N", "min": "N",
+                "stat_max": "N", "stat_min": "N", "loss_percent": "%",
+                "loss_percent_distance": "%", "loss_events": "1", "loss_longest_s": "s",
+                "loss_longest_m": "m", "low_peak_hz": "Hz", "mid_peak_hz": "Hz",
+                "wall_time_s": "s", "steps": "1", "index": "1",
+                "section_first_span": "1", "section_last_span": "1"}
+
+
+def column_unit(column: str, amp_unit: str) -> str | None:
+    """The unit of a table column (None for text columns such as id or status)."""
+    for suffix in ("_spread",) + tuple(f"_paired_{c}" for _, c in PAIRED_FIELDS):
+        if column.endswith(suffix):
+            base = column[: -len(suffix)]
+            if suffix.endswith(("_n", "_n_larger", "_n_smaller")):
+                return "1"
+            return column_unit(base, amp_unit)
+    if column in COLUMN_UNITS:
+        return COLUMN_UNITS[column]
+    if column in ("low_peak_amp", "mid_peak_amp"):
+        return amp_unit
+    if "." in column:  # a case-config key of a sweep
+        from pcsim.config.parameters import SCHEMA
+
+        try:
+            return SCHEMA.param(column).unit
+        except KeyError:
+            return None
+    return None
+
+
 def write_csv(path: str, rows: list[dict[str, Any]], columns: list[str]) -> None:
+    """Rows as CSV, each header ``name [unit]`` where the column has a unit (``[1]``:
+    dimensionless or a count); read back with :func:`read_csv`, which strips them."""
+    from pcsim.io.export import csv_header
+
+    amp = next((r["spectrum_unit"] for r in rows if r.get("spectrum_unit")),
+               "unit of evaluation.spectrum_signal")
+    header = []
+    for c in columns:
+        u = column_unit(c, amp)
+        header.append(c if u is None else csv_header(c, u))
     buf = io.StringIO()
     w = csv.writer(buf, lineterminator="\n")
-    w.writerow(columns)
+    w.writerow(header)
     for r in rows:
         w.writerow([_cell(r.get(c)) for c in columns])
     with atomic_path(path) as tmp:
         with open(tmp, "w", encoding="utf-8", newline="") as fh:
             fh.write(buf.getvalue())
+
+
+def strip_unit(header: str) -> str:
+    """``"mean [N]"`` -> ``"mean"``."""
+    return header.rsplit(" [", 1)[0] if header.endswith("]") and " [" in header else header
+
+
+def read_csv(path: str) -> list[dict[str, str]]:
+    """Rows of a CSV written by :func:`write_csv`, keyed by the column names (units
+    stripped from the headers)."""
+    with open(path, newline="", encoding="utf-8") as fh:
+        return [{strip_unit(k): v for k, v in r.items()} for r in csv.DictReader(fh)]
 
 
 def _pm(value: float, spread: float, digits: int = 2) -> str:

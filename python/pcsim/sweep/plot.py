@@ -9,6 +9,8 @@ import os
 from collections import defaultdict
 from typing import Any
 
+from pcsim.study.report import strip_unit
+
 __all__ = ["plot_sweep", "read_catalog"]
 
 
@@ -28,7 +30,9 @@ def _num(text: str) -> Any:
 def read_catalog(out: str) -> tuple[list[dict[str, Any]], dict[str, Any]]:
     """Rows of ``out/catalog.csv`` (numbers parsed; empty cells NaN) and ``out/sweep.json``."""
     with open(os.path.join(out, "catalog.csv"), newline="", encoding="utf-8") as fh:
-        rows = [{k: (v if k in ("id", "status", "message", "results_file") else _num(v))
+        # headers carry units ("std [N]"): the columns are named without them
+        rows = [{strip_unit(k): (v if strip_unit(k) in ("id", "status", "message",
+                                                       "results_file") else _num(v))
                  for k, v in r.items()} for r in csv.DictReader(fh)]
     info: dict[str, Any] = {}
     path = os.path.join(out, "sweep.json")
