@@ -316,3 +316,27 @@ def test_sweep_plot_cli_and_function(reference, tmp_path):
     assert (tmp_path / "m.svg").stat().st_size > 5000
     p = pcsim("sweep-plot", out, "--x", "load.speed_kmh", "--y", "nope")
     assert p.returncode == 2 and "--y nope" in p.stderr
+
+
+def test_paired_csv_compares_each_combination_with_the_first_seed_by_seed(reference):
+    from pcsim.metrics import paired_difference
+
+    _, out = reference
+    cat = read_csv(out / "catalog.csv")
+    pairs = read_csv(out / "paired.csv")
+    assert len(pairs) == 3  # 2 speeds x 2 spans, the first is the reference
+    header = (out / "paired.csv").read_text().splitlines()[0]
+    assert "std_paired_ci95_low [N]" in header and "load.speed_kmh [km/h]" in header
+    first = (cat[0]["load.speed_kmh"], cat[0]["busbar.span_length"])
+    for p in pairs:
+        assert (p["ref load.speed_kmh"], p["ref busbar.span_length"]) == first
+        a = {r["track.seed"]: float(r["std"]) for r in cat
+             if (r["load.speed_kmh"], r["busbar.span_length"]) == first}
+        b = {r["track.seed"]: float(r["std"]) for r in cat
+             if (r["load.speed_kmh"], r["busbar.span_length"]) ==
+             (p["load.speed_kmh"], p["busbar.span_length"])}
+        seeds = sorted(a)
+        d = paired_difference([a[s] for s in seeds], [b[s] for s in seeds])
+        assert int(p["std_paired_n"]) == 5
+        assert float(p["std_paired_diff"]) == pytest.approx(d["mean_diff"], rel=1e-12)
+        assert int(p["std_paired_n_larger"]) == d["n_pos"]

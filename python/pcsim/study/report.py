@@ -52,6 +52,8 @@ COLUMN_UNITS = {"speed_kmh": "km/h", "seed": "1", "n_seeds": "1", "n_ok": "1",
 
 def column_unit(column: str, amp_unit: str) -> str | None:
     """The unit of a table column (None for text columns such as id or status)."""
+    if column.startswith("ref "):  # the reference's value of a swept key (paired.csv)
+        column = column[4:]
     for suffix in ("_spread",) + tuple(f"_paired_{c}" for _, c in PAIRED_FIELDS):
         if column.endswith(suffix):
             base = column[: -len(suffix)]

@@ -10,6 +10,8 @@ distributed scheduler, and writes
   case's parameter values; the ``summary.json`` records the configuration and metrics);
 * ``DIR/catalog.csv``: one row per case (index, id, status, message, the swept
   parameters, the seed, the metrics), rewritten atomically as cases finish;
+* ``DIR/paired.csv``: each parameter combination against the first, seed by seed (mean
+  difference, 95 % Student-t interval, sign count; :mod:`pcsim.sweep.paired`);
 * ``DIR/sweep.json``: what the last invocation did.
 
 ``pcsim sweep-plot DIR --x PARAM --y METRIC`` (or :func:`plot_sweep`) plots a metric

@@ -14,6 +14,7 @@ from pcsim.io import write_summary
 from pcsim.study.evaluate import PEAK_KEYS, STAT_KEYS
 from pcsim.study.report import write_csv
 
+from .paired import write_paired
 from .spec import Sweep, SweepCase, load_sweep
 from .worker import RESULTS, SUMMARY, case_done, run_case
 
@@ -217,6 +218,8 @@ def run_sweep(sweep: Sweep | str, out: str, *, workers: int | None = None,
     finally:
         results.close()
         rows = write_catalog()
+        seed_key = sweep.params["seed_key"]
+        write_paired(out, rows, [k for k in sweep.keys if k != seed_key], seed_key)
         info.update(state=state, n_run=n_run, wall_s=time.perf_counter() - started)
         write_summary(os.path.join(out, "sweep.json"), info)
     return {"rows": rows, "n_run": n_run, "n_done_before": n_before,
