@@ -217,7 +217,6 @@ def make_plots(study: Study, out: str, rows: list[dict[str, Any]],
         # -- spectrum ---------------------------------------------------------------------
         fig, ax = plt.subplots(figsize=(9, 3.8))
         unit, res = "", None
-        stagger = 0
         for model in models:
             d = data[model]
             if not d:
@@ -227,16 +226,14 @@ def make_plots(study: Study, out: str, rows: list[dict[str, Any]],
                 0.0, ev["spectrum_fmax_hz"])
             res = spec.resolution_hz
             unit = c["units"].get(ev["spectrum_signal"], "")
+            found = find_spectral_peaks(spec, prominence=ev["peak_prominence"], n=ev["n_peaks"])
+            # the peaks' frequencies go into the legend (labels at the peaks would overlap
+            # where the models share a resonance)
             line, = ax.plot(spec.frequency, spec.value, lw=0.9,
-                            label=f"{model}, seed {c['row']['seed']}")
-            for pk in find_spectral_peaks(spec, prominence=ev["peak_prominence"],
-                                          n=ev["n_peaks"]):
+                            label=f"{model}, seed {c['row']['seed']}; peaks "
+                            + ", ".join(f"{pk.frequency:.2f}" for pk in found) + " Hz")
+            for pk in found:
                 ax.plot(pk.frequency, pk.value, "v", color=line.get_color(), ms=5)
-                # labels of the models' peaks staggered so that they do not overlap
-                ax.annotate(f"{pk.frequency:.2f} Hz", (pk.frequency, pk.value),
-                            textcoords="offset points", xytext=(4, 4 + 9 * stagger),
-                            fontsize=7, color=line.get_color())
-            stagger += 1
         cfg = cases[any_case["row"]["id"]].config
         span = float(cfg["busbar.span_length"])
         lines_text = [f"dashed: multiples of speed / busbar span ({v:.2f} / {span:g} m = "
