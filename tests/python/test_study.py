@@ -210,3 +210,29 @@ def test_full_four_speed_study(tmp_path):
         assert abs(float(r["mean"]) - 58.68) < 0.005 * 58.68, r
     for v in (20, 40, 60, 80):
         assert (out / "plots" / f"spectrum_v{v}.svg").exists()
+
+
+def test_attribution_quadrature_by_hand(tmp_path):
+    from pcsim.study.evaluate import attribution
+
+    text = SHORT.replace('models = ["rigid", "rigid-flexible"]',
+                         'models = ["rigid", "rigid-flexible", "smooth"]\n'
+                         'attribution_paths = ["rigid-flexible", "smooth"]')
+    text += '\n[study.model.smooth]\n"oscillator.damping" = [30.0, 30.0]\n'
+    s = load_study(write(tmp_path, text))
+    sds = {"rigid": 5.0, "rigid-flexible": 3.0, "smooth": 4.0}  # 3-4-5: the sum is the full
+    rows = [{"speed_kmh": c.speed_kmh, "model": c.model, "seed": c.seed, "status": "ok",
+             "std": sds[c.model] + (0.1 if c.seed == 2 else -0.1)} for c in s.cases]
+    (a,) = attribution(s, rows)
+    assert a["full"] == "rigid" and a["paths"] == pytest.approx({"rigid-flexible": 3.0,
+                                                                 "smooth": 4.0})
+    assert a["quadrature"] == pytest.approx(5.0) and a["ratio"] == pytest.approx(1.0)
+    assert a["within_10_percent"] is True
+    rows = [dict(r, std=2 * r["std"]) if r["model"] == "smooth" else r for r in rows]
+    (a,) = attribution(s, rows)
+    assert a["ratio"] == pytest.approx(math.sqrt(9 + 64) / 5) and not a["within_10_percent"]
+    bad = text.replace('attribution_paths = ["rigid-flexible", "smooth"]',
+                       'attribution_paths = ["rigid-flexible", "nope"]')
+    with pytest.raises(ConfigError) as info:
+        load_study(write(tmp_path, bad))
+    assert any(k == "study.attribution_paths[1]" for k, _ in info.value.errors)

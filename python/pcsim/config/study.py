@@ -31,12 +31,23 @@ _KEY_TEXT = "be a dotted case-config key such as load.speed_kmh"
 
 
 def _check_unique(v: Values) -> Errors:
-    """`study.speeds_kmh`, `study.models` and `study.seeds` list each value once."""
+    """`study.speeds_kmh`, `study.models` and `study.seeds` list each value once;
+    `study.attribution_paths` and `study.attribution_full` name models of `study.models`."""
     for key in ("study.speeds_kmh", "study.models", "study.seeds"):
         values = list(v[key])
         dup = sorted({x for x in values if values.count(x) > 1}, key=str)
         if dup:
             yield (key, f"values must be distinct, repeated: {', '.join(map(str, dup))}")
+    models = list(v["study.models"])
+    for i, m in enumerate(v["study.attribution_paths"]):
+        if m not in models:
+            yield (f"study.attribution_paths[{i}]", f"{m!r} is not in study.models "
+                                                     f"({', '.join(models)})")
+    full = v["study.attribution_full"]
+    if full and full not in models:
+        yield ("study.attribution_full", f"{full!r} is not in study.models ({', '.join(models)})")
+    if full and full in v["study.attribution_paths"]:
+        yield ("study.attribution_full", "must not be one of study.attribution_paths")
 
 
 # The evaluation keys [study] and [sweep] used to hold: the evaluation is now the case
@@ -110,6 +121,17 @@ STUDY = Section(
         Param("workers", int, "-", default=2, ge=1, doc=(
             "Cases run at the same time, each in its own process. Default 2: the project's "
             "2-core machines.")),
+        Param("attribution_paths", list, "-", default=[], item=str, pattern=_NAME,
+              pattern_text=_NAME_TEXT, doc=(
+                  "Models of study.models that each run one excitation path alone (e.g. a "
+                  "model with \"track.scale\" = 0: the busbar's spans on a smooth track); "
+                  "the report then gives the SD of the contact force per path, their "
+                  "quadrature sum against the full model's SD (attribution_full) and "
+                  "whether they add up within 10 %. Default: none (no attribution).")),
+        Param("attribution_full", str, "-", default="", pattern=r"|" + _NAME,
+              pattern_text="be empty or " + _NAME_TEXT, doc=(
+                  "The model with every excitation path that the paths are summed against. "
+                  "Default empty: the first of study.models.")),
         Param("reference", str, "-", default="paper", choices=("paper", "none"), doc=(
             "'paper': compare with the paper's Tables 4-7 and spectral peaks "
             "(pcsim.study.paper); 'none': no comparison.")),

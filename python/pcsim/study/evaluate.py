@@ -16,7 +16,7 @@ from pcsim.metrics.paired import paired_difference
 
 from .spec import Case, Study
 
-__all__ = ["STAT_KEYS", "PEAK_KEYS", "PAIRED_KEYS", "PAIRED_FIELDS", "aggregate", "evaluate_case", "case_metrics",
+__all__ = ["STAT_KEYS", "PEAK_KEYS", "PAIRED_KEYS", "PAIRED_FIELDS", "aggregate", "attribution", "evaluate_case", "case_metrics",
            "paired", "read_case"]
 
 # Indices compared model against model, seed by seed.
@@ -175,3 +175,32 @@ def paired(study: Study, rows: list[dict[str, Any]]) -> list[dict[str, Any]]:
 
 def _num(v: Any) -> float:
     return math.nan if v is None else float(v)
+
+
+def attribution(study: Study, rows: list[dict[str, Any]]) -> list[dict[str, Any]]:
+    """Source attribution: per speed, the contact-force SD of each excitation path run alone
+    (``study.attribution_paths``) and of the full model (``study.attribution_full``, default
+    the first model), each the mean over the seeds that are ok, and their quadrature sum
+    ``sqrt(sum SD_path^2)``: equal to the full SD when the paths are uncorrelated and act
+    independently (linear system).  Returns ``[{speed_kmh, full, sd_full, paths: {name:
+    sd}, quadrature, ratio, within_10_percent}]``."""
+    paths = study.params["attribution_paths"]
+    if not paths:
+        return []
+    full = study.params["attribution_full"] or study.params["models"][0]
+    out = []
+    for speed in study.params["speeds_kmh"]:
+        def sd(model: str) -> float:
+            v = [r["std"] for r in rows if r["speed_kmh"] == speed and r["model"] == model
+                 and r["status"] == "ok" and r.get("std") is not None]
+            return float(np.mean(v)) if v else math.nan
+        per = {m: sd(m) for m in paths}
+        sd_full = sd(full)
+        quad = math.sqrt(sum(x * x for x in per.values())) if all(
+            math.isfinite(x) for x in per.values()) else math.nan
+        ratio = quad / sd_full if math.isfinite(quad) and sd_full > 0 else math.nan
+        out.append({"speed_kmh": speed, "full": full, "sd_full": sd_full, "paths": per,
+                    "quadrature": quad, "ratio": ratio,
+                    "within_10_percent": bool(abs(ratio - 1.0) <= 0.1)
+                    if math.isfinite(ratio) else None})
+    return out

@@ -15,7 +15,7 @@ from pcsim.io._atomic import atomic_path
 from . import paper
 from scipy import stats as _stats
 
-from .evaluate import PAIRED_FIELDS, PAIRED_KEYS, PEAK_KEYS, STAT_KEYS, paired
+from .evaluate import PAIRED_FIELDS, PAIRED_KEYS, PEAK_KEYS, STAT_KEYS, attribution, paired
 from .spec import Study
 
 __all__ = ["SUMMARY_COLUMNS", "CASE_COLUMNS", "COLUMN_UNITS", "format_table", "read_csv",
@@ -281,6 +281,28 @@ def _paired_section(study: Study, rows: list[dict[str, Any]]) -> list[str]:
     return L
 
 
+def _attribution_section(study: Study, rows: list[dict[str, Any]]) -> list[str]:
+    att = attribution(study, rows)
+    if not att:
+        return []
+    paths = study.params["attribution_paths"]
+    body = []
+    for a in att:
+        body.append([f"{a['speed_kmh']:g}"] + [f"{a['paths'][m]:.3f}" for m in paths]
+                    + [f"{a['quadrature']:.3f}", f"{a['sd_full']:.3f} ({a['full']})",
+                       f"{a['ratio']:.3f}" if math.isfinite(a["ratio"]) else "-",
+                       {True: "yes", False: "**no**", None: "-"}[a["within_10_percent"]]])
+    return ["## Source attribution", "",
+            "SD of the contact force, N, with each excitation path alone (a model of "
+            "`study.attribution_paths`; mean over the seeds), their quadrature sum "
+            "sqrt(Σ SD²) and the full model's SD. The sum equals the full SD when the paths "
+            "are uncorrelated and the response is linear; a ratio off by more than 10 % "
+            "means a coupling (e.g. the contact's nonlinearity, or paths sharing a cause: "
+            "each path alone still runs over the busbar's spans).", "",
+            _table(["Speed, km/h"] + [f"{m}, N" for m in paths]
+                   + ["Quadrature sum, N", "Full, N", "Sum / full", "Within 10 %?"], body), ""]
+
+
 def _acceptance_section(study: Study, rows: list[dict[str, Any]]) -> list[str]:
     ok = [r for r in rows if r["status"] == "ok" and r.get("acceptance")]
     if not ok:
@@ -391,6 +413,7 @@ def write_report(path: str, study: Study, summary: list[dict[str, Any]],
     L += _per_span_section(study, rows)
     L += ["## Acceptance", ""] + _acceptance_section(study, rows)
     L += ["## Paired comparison, seed by seed", ""] + _paired_section(study, rows)
+    L += _attribution_section(study, rows)
 
     flagged = 0
     if p["reference"] == "paper":
