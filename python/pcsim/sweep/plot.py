@@ -114,8 +114,11 @@ def plot_sweep(out: str, x: str, y: str, *, where: dict[str, Any] | None = None,
                         "high": high.tolist(), "n": [len(data[v]) for v in xs]}
     n_seeds = max(n for ln in lines.values() for n in ln["n"])
     spread = {"sd": "± 1 SD", "range": "min to max"}[band]
-    ax.set_xlabel(x)
-    ax.set_ylabel(y)
+    from pcsim.study.report import column_unit
+
+    xu, yu = column_unit(x, ""), column_unit(y, "unit of evaluation.spectrum_signal")
+    ax.set_xlabel(x + (f", {xu}" if xu and xu not in ("-", "1") else ""))
+    ax.set_ylabel(y + (f", {yu}" if yu and yu not in ("-", "1") else ""))
     ax.set_title(f"{y} against {x}" + (f" (mean over {n_seeds} seeds, band {spread})"
                                        if n_seeds > 1 else ""), fontsize=10)
     ax.grid(True, alpha=0.3)
