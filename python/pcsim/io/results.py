@@ -16,8 +16,8 @@ tool (``ncdump``, ncview, xarray, MATLAB, ...).  Layout:
   ``status`` (``ok``/``failed``/``interrupted``), ``message``, the solver statistics as
   ``solver_<counter>`` (numbers; given with ``solver_stats``), plus any extra ones given.
 
-Variable names follow CF (letters, digits, underscores): a signal name with a hyphen
-(the vehicle's tire names, e.g. ``car_front_bogie_guiding-front-left_Fy``) is written
+Variable names follow CF (letters, digits, underscores): a signal name with a hyphen or
+another character CF does not allow (the vehicle's tire names, e.g. ``car_front_bogie_guiding-front-left_Fy``) is written
 with underscores instead (``car_front_bogie_guiding_front_left_Fy``), its original
 name kept in the variable's ``pcsim_name`` attribute.
 
@@ -46,8 +46,9 @@ POSITION = "contact_x"  # the contact point's position, an auxiliary coordinate
 
 
 def cf_name(name: str) -> str:
-    """A signal name as a CF variable name: hyphens become underscores."""
-    return name.replace("-", "_")
+    """A signal name as a CF variable name (letters, digits, underscores): hyphens and the
+    other characters NetCDF-3 allows but CF does not (``.@+``) become underscores."""
+    return re.sub(r"[^A-Za-z0-9_]", "_", name)
 
 # NetCDF-3 names: letter or underscore first, then letters, digits, _.@+-
 _NAME = re.compile(r"[A-Za-z_][A-Za-z0-9_.@+-]*")

@@ -64,11 +64,11 @@ def _series(out: str, row: dict, cfg) -> dict[str, Any]:
 
 
 def _mark_supports(ax, supports: np.ndarray, section: dict | None) -> None:
-    for xs in supports:
-        ax.axvline(xs, color="0.55", lw=0.6, ls=":", zorder=0)
-    if section:
+    if section:  # shading first, the support lines over it
         ax.axvspan(supports[0], section["x_start_m"], color="0.88", zorder=0)
         ax.axvspan(section["x_end_m"], supports[-1], color="0.88", zorder=0)
+    for xs in supports:
+        ax.axvline(xs, color="0.45", lw=0.6, ls=":", zorder=0.5)
 
 
 def _filter_text(ev: dict) -> str:
