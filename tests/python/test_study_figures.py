@@ -91,3 +91,16 @@ def test_summary_csv_carries_the_paired_comparison(study_out):
     report = (out / "report.md").read_text()
     assert "within the combined seed spread" not in report
     assert "No seed key: the seeds change nothing" in report
+
+
+def test_another_evaluation_re_evaluates_without_making_cases_stale(study_out, tmp_path):
+    out, res, _ = study_out
+    before = {r["id"]: r["std"] for r in res["cases"]}
+    path = tmp_path / "study.toml"
+    path.write_text(SHORT.replace("exclude_end_spans = 1", "exclude_end_spans = 1\n"
+                                                           "lowpass_hz = 5.0"))
+    again = run_study(load_study(path), str(out), run=False, plots=False)
+    assert {r["status"] for r in again["cases"]} == {"ok"}
+    for r in again["cases"]:
+        assert r["lowpass_hz"] == 5.0
+        assert 0 < r["std"] < before[r["id"]]  # less of the force passes a 5 Hz filter

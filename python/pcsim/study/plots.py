@@ -300,8 +300,10 @@ def make_plots(study: Study, out: str, rows: list[dict[str, Any]],
         ax.legend(fontsize=7)
     axes[0].set_title("Mean", fontsize=9)
     axes[1].set_title("Standard deviation", fontsize=9)
+    first = next((r for r in rows if r["status"] == "ok" and r.get("section")), None)
     figures["mean_sd_vs_speed"] = _save(fig, plot_dir, "mean_sd_vs_speed", (
-        f"Mean and SD of the contact force against speed over the evaluated section, "
+        f"Mean and SD of the contact force against speed over the evaluated section"
+        f"{' (' + first['section']['text'] + ')' if first else ''}, "
         f"{_filter_text(ev) if ev else ''}; points: mean over {_seeds_text(p['seeds'])}, "
         "error bars: SD over the seeds (ddof = 1); dashed: the paper's Tables 4-7."))
     plt.close(fig)
