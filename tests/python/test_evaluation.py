@@ -10,7 +10,6 @@ import sys
 
 import numpy as np
 import pytest
-from scipy import signal as sps
 
 from pcsim.config import ConfigError, load_config_dict
 from pcsim.metrics import (acceptance, collection_quality, evaluation_section,

@@ -1,7 +1,6 @@
 """`pcsim sweep`: description errors, local against Dask distributed (bit for bit), resume
 after SIGKILL, failed and invalid cases, plots.  Short oscillator cases (2 spans, 0.3 s)."""
 
-import csv
 import json
 import os
 import signal

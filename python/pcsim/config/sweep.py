@@ -45,7 +45,8 @@ SWEEP = Section(
     "axes zipped, or explicit `[[sweep.case]]` tables, each crossed with `sweep.seeds`. Each "
     "case runs like `pcsim run` into DIR/cases/ID/ (ID: a hash of its parameter values), is "
     "evaluated as its config's [evaluation] section says (like a study case), and "
-    "DIR/catalog.csv lists every case's parameters, status and metrics. The base case config is `sweep.base` and/or case sections inline in the "
+    "DIR/catalog.csv lists every case's parameters, status and metrics. The base case "
+    "config is `sweep.base` and/or case sections inline in the "
     "sweep file (inline keys win).",
     (
         Param("description", str, "-", default="", pattern=_TEXT, pattern_text="be text",

@@ -17,9 +17,10 @@ tool (``ncdump``, ncview, xarray, MATLAB, ...).  Layout:
   ``solver_<counter>`` (numbers; given with ``solver_stats``), plus any extra ones given.
 
 Variable names follow CF (letters, digits, underscores): a signal name with a hyphen or
-another character CF does not allow (the vehicle's tire names, e.g. ``car_front_bogie_guiding-front-left_Fy``) is written
-with underscores instead (``car_front_bogie_guiding_front_left_Fy``), its original
-name kept in the variable's ``pcsim_name`` attribute.
+another character CF does not allow (the vehicle's tire names, e.g.
+``car_front_bogie_guiding-front-left_Fy``) is written with underscores instead
+(``car_front_bogie_guiding_front_left_Fy``), its original name kept in the variable's
+``pcsim_name`` attribute.
 
 Text attributes are stored as UTF-8 bytes (NetCDF-3 ``char``).
 """

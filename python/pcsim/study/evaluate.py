@@ -16,8 +16,8 @@ from pcsim.metrics.paired import paired_difference
 
 from .spec import Case, Study
 
-__all__ = ["STAT_KEYS", "PEAK_KEYS", "PAIRED_KEYS", "PAIRED_FIELDS", "aggregate", "attribution", "evaluate_case", "case_metrics",
-           "paired", "read_case"]
+__all__ = ["STAT_KEYS", "PEAK_KEYS", "PAIRED_KEYS", "PAIRED_FIELDS", "aggregate", "attribution",
+           "evaluate_case", "case_metrics", "paired", "read_case"]
 
 # Indices compared model against model, seed by seed.
 PAIRED_KEYS = ("mean", "std", "max", "min", "stat_min", "loss_percent", "low_peak_hz",

@@ -361,6 +361,12 @@ def _per_span_section(study: Study, rows: list[dict[str, Any]]) -> list[str]:
                                  body), ""]
 
 
+def _lowpass_text(ev: dict) -> str:
+    if not ev.get("lowpass_hz"):
+        return "unfiltered"
+    return f"low-pass filtered at {ev['lowpass_hz']:g} Hz (4th-order Butterworth, zero-phase)"
+
+
 def _resolutions(study: Study, rows: list[dict[str, Any]]) -> str:
     out = []
     for speed in study.params["speeds_kmh"]:
@@ -393,8 +399,7 @@ def write_report(path: str, study: Study, summary: list[dict[str, Any]],
           f"evaluation.exclude_start_spans = {ev.get('exclude_start_spans')}, "
           f"exclude_end_spans = {ev.get('exclude_end_spans')} (EN 50318 practice: whole "
           f"spans clear of the line's ends)",
-          f"- contact force "
-          f"{'low-pass filtered at %g Hz (4th-order Butterworth, zero-phase)' % ev['lowpass_hz'] if ev.get('lowpass_hz') else 'unfiltered'} "
+          f"- contact force {_lowpass_text(ev)} "
           f"where the strip is on the busbar, then cut to the section; contact lost where "
           f"force <= {ev.get('loss_threshold_N', 0):g} N (loss times interpolated between "
           "samples)",
