@@ -49,7 +49,10 @@ t_end = {t_end}
 [busbar]
 n_spans = {spans}
 
-[evaluation]
+[load]
+x0 = 0.0        # from the first support: a --t-end 1 s run then holds a whole 10 m span
+
+[evaluation]    # (evaluated by whole spans: none left out of the short busbar)
 exclude_start_spans = 0
 exclude_end_spans = 0
 spectrum_signal = "car_head_ay"
