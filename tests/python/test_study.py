@@ -236,3 +236,41 @@ def test_attribution_quadrature_by_hand(tmp_path):
     with pytest.raises(ConfigError) as info:
         load_study(write(tmp_path, bad))
     assert any(k == "study.attribution_paths[1]" for k, _ in info.value.errors)
+
+
+def test_attribution_rest_of_the_full_run_from_the_results(tmp_path):
+    """Full = path + another part: the rest (full minus path, sample by sample) is that
+    other part, uncorrelated with the path, and path and rest add in quadrature."""
+    import numpy as np
+
+    from pcsim.io import write_results
+    from pcsim.study.evaluate import attribution
+
+    text = SHORT.replace('models = ["rigid", "rigid-flexible"]',
+                         'models = ["rigid", "rigid-flexible"]\n'
+                         'attribution_paths = ["rigid-flexible"]')
+    s = load_study(write(tmp_path, text))
+    v = s.cases[0].config["load.speed"]
+    t = np.arange(0, 1.3, 1e-3)
+    x = 0.5 + v * t
+    other = 3.0 * np.sin(2 * np.pi * 4.0 * t)            # only in the full run
+    path = 2.0 * np.sin(2 * np.pi * 1.3 * t + 0.4)       # in both
+    rows = []
+    for c in s.cases:
+        f = 60.0 + path + (other if c.model == "rigid" else 0.0)
+        rel = os.path.join("cases", c.id, "results.nc")
+        os.makedirs(tmp_path / "cases" / c.id)
+        write_results(tmp_path / rel, t, {"contact_force": f, "contact_x": x},
+                      {"contact_force": "N", "contact_x": "m"})
+        rows.append({"id": c.id, "speed_kmh": c.speed_kmh, "model": c.model, "seed": c.seed,
+                     "status": "ok", "std": 1.0, "results_file": rel})
+    (a,) = attribution(s, rows, str(tmp_path))
+    r = a["rest"]["rigid-flexible"]
+    sec = (x >= 10.0) & (x <= 20.0)  # spans 2 of 3: the section of SHORT
+    assert r["n"] == 2
+    assert r["rest"] == pytest.approx(other[sec].std(), rel=1e-4)  # the 20 Hz filter: 3e-6
+    expected_corr = np.corrcoef(other[sec], path[sec])[0, 1]
+    assert r["corr"] == pytest.approx(expected_corr, abs=1e-3)
+    full = (path + other)[sec]
+    assert r["rest_ratio"] == pytest.approx(math.hypot(path[sec].std(), other[sec].std())
+                                            / full.std(), rel=1e-3)

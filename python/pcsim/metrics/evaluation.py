@@ -187,3 +187,26 @@ def summary_evaluation(t: Any, signals: Mapping[str, Any], values: Any
                       f"{ev['exclude_end_spans']}); {lp}; contact lost where force <= "
                       f"{ev['loss_threshold_N']:g} N")
     return result, None
+
+
+def section_force(t: Any, signals: Mapping[str, Any], values: Any
+                  ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``(t, x, f)`` in the evaluated section: the contact force filtered as
+    :func:`evaluate_run` filters it (``evaluation.lowpass_hz``, where the strip is on the
+    busbar), at the samples whose contact position lies in the section."""
+    from .contact import _lowpass
+    from .quality import evaluation_section
+
+    ev = evaluation_values(values)
+    t, signals = uniform_grid(t, signals)
+    x = contact_position(t, signals, values)
+    s = support_positions(values)
+    on = (x >= s[0]) & (x <= s[-1])
+    t_on, x_on = t[on], x[on]
+    f_on = np.asarray(signals[ev["force_signal"]], dtype=float)[on]
+    if ev["lowpass_hz"]:
+        f_on = _lowpass(t_on, f_on, ev["lowpass_hz"])
+    sec = evaluation_section(s, ev["exclude_start_spans"], ev["exclude_end_spans"],
+                             (x_on[0], x_on[-1]), step=float(np.max(np.diff(x_on))))
+    m = (x_on >= sec.x_start) & (x_on <= sec.x_end)
+    return t_on[m], x_on[m], f_on[m]

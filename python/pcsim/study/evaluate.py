@@ -11,7 +11,8 @@ import numpy as np
 
 from pcsim.config import Config, ConfigError, load_config_dict
 from pcsim.io import read_results, read_summary
-from pcsim.metrics.evaluation import PEAK_KEYS, STAT_KEYS, evaluate_run, uniform_grid
+from pcsim.metrics.evaluation import (PEAK_KEYS, STAT_KEYS, evaluate_run, section_force,
+                                      uniform_grid)
 from pcsim.metrics.paired import paired_difference
 
 from .spec import Case, Study
@@ -177,30 +178,66 @@ def _num(v: Any) -> float:
     return math.nan if v is None else float(v)
 
 
-def attribution(study: Study, rows: list[dict[str, Any]]) -> list[dict[str, Any]]:
+def attribution(study: Study, rows: list[dict[str, Any]], out: str | None = None
+                ) -> list[dict[str, Any]]:
     """Source attribution: per speed, the contact-force SD of each excitation path run alone
     (``study.attribution_paths``) and of the full model (``study.attribution_full``, default
     the first model), each the mean over the seeds that are ok, and their quadrature sum
     ``sqrt(sum SD_path^2)``: equal to the full SD when the paths are uncorrelated and act
-    independently (linear system).  Returns ``[{speed_kmh, full, sd_full, paths: {name:
-    sd}, quadrature, ratio, within_10_percent}]``."""
+    independently.
+
+    With ``out`` (the study directory) also, per path, the rest of the full run: the force
+    of the full model minus that of the path alone on the same seed, sample by sample over
+    the section (by superposition, in a linear -- also time-varying -- system the response
+    to every other path, in the full system itself), its SD (``rest``), its correlation
+    with the path's force (``corr``) and ``sqrt(SD_path^2 + SD_rest^2) / SD_full``
+    (``rest_ratio``), each the mean over the seed pairs.  Returns ``[{speed_kmh, full,
+    sd_full, paths: {name: sd}, quadrature, ratio, within_10_percent, rest: {name: {rest,
+    corr, rest_ratio, n}}}]``."""
     paths = study.params["attribution_paths"]
     if not paths:
         return []
     full = study.params["attribution_full"] or study.params["models"][0]
-    out = []
+    cases = {c.id: c for c in study.cases}
+    result = []
     for speed in study.params["speeds_kmh"]:
+        ok = {(r["model"], r["seed"]): r for r in rows
+              if r["speed_kmh"] == speed and r["status"] == "ok" and r.get("std") is not None}
+
         def sd(model: str) -> float:
-            v = [r["std"] for r in rows if r["speed_kmh"] == speed and r["model"] == model
-                 and r["status"] == "ok" and r.get("std") is not None]
+            v = [r["std"] for (m, _), r in ok.items() if m == model]
             return float(np.mean(v)) if v else math.nan
         per = {m: sd(m) for m in paths}
         sd_full = sd(full)
         quad = math.sqrt(sum(x * x for x in per.values())) if all(
             math.isfinite(x) for x in per.values()) else math.nan
         ratio = quad / sd_full if math.isfinite(quad) and sd_full > 0 else math.nan
-        out.append({"speed_kmh": speed, "full": full, "sd_full": sd_full, "paths": per,
-                    "quadrature": quad, "ratio": ratio,
-                    "within_10_percent": bool(abs(ratio - 1.0) <= 0.1)
-                    if math.isfinite(ratio) else None})
-    return out
+        entry = {"speed_kmh": speed, "full": full, "sd_full": sd_full, "paths": per,
+                 "quadrature": quad, "ratio": ratio,
+                 "within_10_percent": bool(abs(ratio - 1.0) <= 0.1)
+                 if math.isfinite(ratio) else None, "rest": {}}
+        if out is not None:
+            for m in paths:
+                rest, corr, rr = [], [], []
+                for seed in study.params["seeds"]:
+                    a, b = ok.get((full, seed)), ok.get((m, seed))
+                    if a is None or b is None:
+                        continue
+                    fa = _section_force(out, a, cases[a["id"]].config)
+                    fb = _section_force(out, b, cases[b["id"]].config)
+                    n = min(fa.size, fb.size)
+                    d = fa[:n] - fb[:n]
+                    rest.append(float(d.std()))
+                    corr.append(float(np.corrcoef(d, fb[:n])[0, 1]))
+                    rr.append(math.hypot(fb[:n].std(), d.std()) / float(fa[:n].std()))
+                if rest:
+                    entry["rest"][m] = {"rest": float(np.mean(rest)),
+                                        "corr": float(np.mean(corr)),
+                                        "rest_ratio": float(np.mean(rr)), "n": len(rest)}
+        result.append(entry)
+    return result
+
+
+def _section_force(out: str, row: dict[str, Any], cfg: Config) -> np.ndarray:
+    t, signals, _ = read_case(os.path.join(out, row["results_file"]))
+    return section_force(t, signals, cfg)[2]

@@ -281,8 +281,8 @@ def _paired_section(study: Study, rows: list[dict[str, Any]]) -> list[str]:
     return L
 
 
-def _attribution_section(study: Study, rows: list[dict[str, Any]]) -> list[str]:
-    att = attribution(study, rows)
+def _attribution_section(study: Study, rows: list[dict[str, Any]], out: str) -> list[str]:
+    att = attribution(study, rows, out)
     if not att:
         return []
     paths = study.params["attribution_paths"]
@@ -292,15 +292,28 @@ def _attribution_section(study: Study, rows: list[dict[str, Any]]) -> list[str]:
                     + [f"{a['quadrature']:.3f}", f"{a['sd_full']:.3f} ({a['full']})",
                        f"{a['ratio']:.3f}" if math.isfinite(a["ratio"]) else "-",
                        {True: "yes", False: "**no**", None: "-"}[a["within_10_percent"]]])
-    return ["## Source attribution", "",
-            "SD of the contact force, N, with each excitation path alone (a model of "
-            "`study.attribution_paths`; mean over the seeds), their quadrature sum "
-            "sqrt(Σ SD²) and the full model's SD. The sum equals the full SD when the paths "
-            "are uncorrelated and the response is linear; a ratio off by more than 10 % "
-            "means a coupling (e.g. the contact's nonlinearity, or paths sharing a cause: "
-            "each path alone still runs over the busbar's spans).", "",
-            _table(["Speed, km/h"] + [f"{m}, N" for m in paths]
-                   + ["Quadrature sum, N", "Full, N", "Sum / full", "Within 10 %?"], body), ""]
+    L = ["## Source attribution", "",
+         "SD of the contact force over the section, N, with each excitation path alone (a "
+         "model of `study.attribution_paths`; mean over the seeds), their quadrature sum "
+         "sqrt(Σ SD²) and the full model's SD. The sum equals the full SD when the paths "
+         "are uncorrelated and act independently; a ratio off by more than 10 % means a "
+         "coupling: a path run alone is then another system (e.g. a rigid busbar, to take "
+         "the busbar's spans out, also takes its compliance out of the contact).", "",
+         _table(["Speed, km/h"] + [f"{m}, N" for m in paths]
+                + ["Quadrature sum, N", "Full, N", "Sum / full", "Within 10 %?"], body), ""]
+    rest = [(a, m, a["rest"][m]) for a in att for m in paths if m in a["rest"]]
+    if rest:
+        L += ["The rest of each full run: the full model's force minus the path's alone on "
+              "the same seed, sample by sample (in a linear, also time-varying, system the "
+              "response to every other path within the full system itself); its SD, its "
+              "correlation with the path's force, and sqrt(SD_path² + SD_rest²) / SD_full "
+              "(1 when path and rest are uncorrelated); means over the seed pairs.", "",
+              _table(["Speed, km/h", "Path", "Path SD, N", "Rest SD, N", "Correlation",
+                      "sqrt(path² + rest²) / full", "Seed pairs"],
+                     [[f"{a['speed_kmh']:g}", m, f"{a['paths'][m]:.3f}", f"{r['rest']:.3f}",
+                       f"{r['corr']:+.3f}", f"{r['rest_ratio']:.3f}", str(r["n"])]
+                      for a, m, r in rest]), ""]
+    return L
 
 
 def _acceptance_section(study: Study, rows: list[dict[str, Any]]) -> list[str]:
@@ -418,7 +431,7 @@ def write_report(path: str, study: Study, summary: list[dict[str, Any]],
     L += _per_span_section(study, rows)
     L += ["## Acceptance", ""] + _acceptance_section(study, rows)
     L += ["## Paired comparison, seed by seed", ""] + _paired_section(study, rows)
-    L += _attribution_section(study, rows)
+    L += _attribution_section(study, rows, os.path.dirname(os.path.abspath(path)))
 
     flagged = 0
     if p["reference"] == "paper":
