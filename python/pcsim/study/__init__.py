@@ -3,10 +3,13 @@
 ``pcsim study CONFIG --out DIR`` (or :func:`run_study`) expands a study file
 (:mod:`pcsim.config.study`) into cases (speed x model x seed), runs them in
 parallel processes, each into ``DIR/cases/<id>/`` in the format of ``pcsim run``,
-then evaluates every case found in ``DIR`` and writes
+then evaluates every case found in ``DIR`` as ``pcsim run`` does (its config's
+``[evaluation]``: the busbar section by position, the field's indices) and writes
 
 * ``DIR/summary.csv``: one row per (speed, model), each metric's mean over the
-  seeds and its spread (``<metric>_spread``, SD over the seeds);
+  seeds and its spread (``<metric>_spread``, SD over the seeds), and each model against
+  the first seed by seed (``<metric>_paired_diff`` / ``_ci95_low`` / ``_ci95_high`` /
+  ``_n`` / ``_n_larger`` / ``_n_smaller``); every header carries its unit;
 * ``DIR/cases.csv``: one row per case, with its status and message;
 * ``DIR/plots/*.png|svg`` and ``DIR/report.md``;
 * ``DIR/study.json``: what this invocation ran, with timings.
