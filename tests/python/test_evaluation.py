@@ -218,6 +218,7 @@ def test_paired_interval_by_hand():
     ("low_peak_band_hz", [3.0, 1.0], "f_low < f_high"),
     ("fm_min_N", 80.0, "below evaluation.fm_max_N"),
     ("exclude_spans", 1, "unknown key"),
+    ("loss_percent_max", -0.5, "must be -1 (not checked) or >= 0"),
 ])
 def test_bad_evaluation_keys_name_the_field(key, value, reason):
     ev = {key: value}

@@ -208,3 +208,13 @@ def test_one_resonance_gives_one_peak_however_rippled():
     spec2 = Spectrum(**{**spec.__dict__, "value": v2})
     found = find_spectral_peaks(spec2, fmin=1.0, fmax=30.0)
     assert [round(p.frequency) for p in found] == [9, 16]
+
+
+def test_psd_peak_of_a_sine_between_bins_and_one_per_resonance():
+    # Welch PSD of a sine between bins: interpolated on the square root (an amplitude)
+    t = record(40.0)
+    f0 = 9.0 + 0.4 / (T / 4)  # segments of T / 4 s: 0.2 Hz bins
+    psd = welch_psd(t, np.sin(2 * np.pi * f0 * t), segment_s=T / 4)
+    (pk,) = find_spectral_peaks(psd, fmin=5.0, fmax=15.0, n=1)
+    assert abs(pk.frequency - f0) < 0.01 * psd.resolution_hz
+    assert abs(pk.bin_frequency - f0) > 0.3 * psd.resolution_hz

@@ -729,7 +729,8 @@ _TEXT = r"(?s).*"
 
 def _check_evaluation(v: Values) -> Errors:
     """Each peak band `[f_low, f_high]` needs f_low < f_high <= `evaluation.spectrum_fmax_hz`;
-    `evaluation.fm_min_N` < `fm_max_N` when both are set. (Whether the excluded spans
+    `evaluation.fm_min_N` < `fm_max_N` when both are set; `evaluation.loss_percent_max` is
+    -1 (not checked) or >= 0. (Whether the excluded spans
     leave a section is decided when a run with a contact force is evaluated: a busbar
     without one, e.g. a moving-force verification case, needs no section.)"""
     fmax = v["evaluation.spectrum_fmax_hz"]
@@ -741,6 +742,9 @@ def _check_evaluation(v: Values) -> Errors:
     lo, hi = v["evaluation.fm_min_N"], v["evaluation.fm_max_N"]
     if lo > 0 and hi > 0 and lo >= hi:
         yield ("evaluation.fm_min_N", f"must be below evaluation.fm_max_N ({hi:g} N), got {lo!r}")
+    loss = v["evaluation.loss_percent_max"]
+    if loss < 0 and loss != -1:
+        yield ("evaluation.loss_percent_max", f"must be -1 (not checked) or >= 0 %, got {loss!r}")
 
 
 EVALUATION = Section(
