@@ -128,6 +128,21 @@ def test_a_record_past_the_busbar_end_gives_the_statistics_of_one_stopping_there
     # a time window to the record's end would have taken the zeros in
     assert np.mean(f) < 0.9 * a["mean"]
 
+    # a record stopping short of the busbar end, 7 m after the section's end (40 m): only
+    # the low-pass's edge transient differs there, decayed by exp(-sigma dt) with sigma
+    # the slowest pole's decay rate of the 20 Hz Butterworth (wc sin(pi / 8)); bound: ten
+    # times the largest force times that decay
+    stop = x <= 47.0
+    c = collection_quality(t[stop], f[stop], x[stop], supports, exclude_start=1,
+                           exclude_end=1, lowpass_hz=20.0)
+    a = collection_quality(t, f, x, supports, exclude_start=1, exclude_end=1, lowpass_hz=20.0)
+    sigma = 2 * np.pi * 20.0 * np.sin(np.pi / 8)
+    bound = 10 * np.abs(f).max() * np.exp(-sigma * (47.0 - 40.0) / v)
+    assert c["section"] == a["section"] and c["n_samples"] == a["n_samples"]
+    for k in ("mean", "std", "max", "min"):
+        assert abs(c[k] - a[k]) < bound, k
+    assert c["std"] != a["std"]  # not the same computation: the bound is doing work
+
 
 def test_the_same_through_pcsim_run(tmp_path):
     """A real run past the busbar's end (the oscillator may leave it) and one stopping at
