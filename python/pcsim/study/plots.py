@@ -26,6 +26,7 @@ __all__ = ["make_plots", "FORMATS"]
 
 FORMATS = ("png", "svg")
 _CAPTION_WIDTH = 150  # characters per caption line under a figure
+_HARMONICS = 5        # multiples of speed / span drawn (more only clutter a slow run's plot)
 
 
 def _save(fig, out_dir: str, stem: str, caption: str) -> list[str]:
@@ -142,9 +143,10 @@ def make_plots(study: Study, out: str, rows: list[dict[str, Any]],
         seeds = sorted({c["row"]["seed"] for d in data.values() for c in d})
         figures[f"contact_force_{tag}"] = _save(fig, plot_dir, f"contact_force_{tag}", (
             f"Contact force at {speed:g} km/h against the contact point's position, "
-            f"{_filter_text(ev)}; line: the first seed of each model, band: min to max over "
-            f"{_seeds_text(seeds)}; dotted: busbar supports; unshaded: the evaluated section, "
-            f"{sec_text}."))
+            f"{_filter_text(ev)}; line: the first seed of each model, "
+            + (f"band: min to max over {_seeds_text(seeds)}" if len(seeds) > 1 else
+               f"{_seeds_text(seeds)} only (no envelope)")
+            + f"; dotted: busbar supports; unshaded: the evaluated section, {sec_text}."))
         plt.close(fig)
 
         # -- each model minus the first, seed by seed ------------------------------------
@@ -236,9 +238,10 @@ def make_plots(study: Study, out: str, rows: list[dict[str, Any]],
                 ax.plot(pk.frequency, pk.value, "v", color=line.get_color(), ms=5)
         cfg = cases[any_case["row"]["id"]].config
         span = float(cfg["busbar.span_length"])
-        lines_text = [f"dashed: multiples of speed / busbar span ({v:.2f} / {span:g} m = "
-                      f"{v / span:.3f} Hz)"]
-        for k in range(1, int(ev["spectrum_fmax_hz"] * span / v) + 1):
+        n_harm = min(_HARMONICS, int(ev["spectrum_fmax_hz"] * span / v))
+        lines_text = [f"dashed: speed / busbar span ({v:.2f} / {span:g} m = {v / span:.3f} Hz)"
+                      + (f" and its multiples up to {n_harm}" if n_harm > 1 else "")]
+        for k in range(1, n_harm + 1):
             ax.axvline(k * v / span, color="tab:gray", lw=0.5, ls="--", zorder=0)
         if "track" in cfg.to_dict():
             beam = float(cfg["track.beam_span"])
