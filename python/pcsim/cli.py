@@ -1,6 +1,6 @@
 """Command-line interface: ``pcsim run CONFIG --out DIR``, ``pcsim check CONFIG``,
-``pcsim modes CONFIG``, ``pcsim study STUDY --out DIR``, ``pcsim sweep SWEEP --out DIR``
-and ``pcsim sweep-plot DIR --x PARAM --y METRIC``.
+``pcsim modes CONFIG``, ``pcsim study STUDY --out DIR``, ``pcsim sweep SWEEP --out DIR``,
+``pcsim sweep-plot DIR --x PARAM --y METRIC`` and ``pcsim export RUN --csv|--mat``.
 
 Exit codes of ``run``: 0 ok, 1 simulation failed (output files are still
 written), 2 invalid configuration or usage (also a configuration whose memory
@@ -21,7 +21,6 @@ from typing import Any, TextIO
 from pcsim.config import Config, ConfigError, load_config, parse_override
 from pcsim.io import STATUSES, write_results, write_summary
 from pcsim.errors import config_error_from_core
-from pcsim.metrics import contact_force_statistics
 from pcsim.resources import check_resources, estimate_memory
 
 __all__ = ["ProgressBar", "main", "run_to_directory"]
@@ -31,9 +30,6 @@ _EXIT_CODES = {"ok": EXIT_OK, "failed": EXIT_FAILED, "interrupted": EXIT_INTERRU
 
 RESULTS_NAME = "results.nc"
 SUMMARY_NAME = "summary.json"
-# Share of the simulated time left out of the summary's contact-force
-# statistics: the start-up transient (load entering, pantograph settling).
-SKIP_FRACTION = 0.1
 
 
 def _version() -> str:
@@ -113,19 +109,12 @@ def _report_config_error(exc: ConfigError) -> None:
         print(f"  {line}", file=sys.stderr)
 
 
-def _contact_statistics(t: Any, signals: dict) -> tuple[dict | None, str | None]:
-    """Contact-force statistics for the summary, or (None, reason)."""
-    if "contact_force" not in signals:
-        return None, None
-    try:
-        t0, t1 = float(t[0]), float(t[-1])
-        stats = contact_force_statistics(t, signals["contact_force"],
-                                         window=(t0 + SKIP_FRACTION * (t1 - t0), t1))
-    except (ValueError, IndexError) as exc:
-        return None, str(exc)
-    stats["note"] = (f"unfiltered; first {SKIP_FRACTION:.0%} of the simulated time "
-                     "skipped (start-up transient); contact lost where force <= 0 N")
-    return stats, None
+def _contact_statistics(t: Any, signals: dict, cfg: Config) -> tuple[dict | None, str | None]:
+    """The run's evaluation ([evaluation]: the busbar section, 20 Hz low-pass, indices,
+    acceptance, spectral peaks) for the summary, or (None, reason); as study and sweep."""
+    from pcsim.metrics.evaluation import summary_evaluation
+
+    return summary_evaluation(t, signals, cfg)
 
 
 def _load_or_report(args: argparse.Namespace, limits: str | None = None) -> Config | None:
@@ -271,7 +260,7 @@ def run_to_directory(cfg: Config, out: str, *, config_path: str,
     events = getattr(res, "events", None)
     if events:
         summary["events"] = [list(e) for e in events]
-    stats, reason = _contact_statistics(res.time, res.signals)
+    stats, reason = _contact_statistics(res.time, res.signals, cfg)
     summary["contact_force"] = stats
     if reason:
         summary["contact_force_error"] = reason
@@ -285,7 +274,8 @@ def run_to_directory(cfg: Config, out: str, *, config_path: str,
         signals["state"], units["state"] = states, "SI (per state component)"
         long_names["state"] = "full state vector"
     try:
-        write_results(results_path, res.time, signals, units, long_names=long_names, attrs={
+        write_results(results_path, res.time, signals, units, long_names=long_names,
+                      solver_stats=dict(res.stats), attrs={
             "status": status,
             "message": message,
             "config": cfg.to_toml(),
@@ -404,6 +394,23 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
     return code
 
 
+def _cmd_export(args: argparse.Namespace) -> int:
+    from pcsim.io.export import export_run
+
+    try:
+        res = export_run(args.run, to_csv=args.csv, to_mat=args.mat, out_dir=args.out)
+    except (OSError, ValueError) as exc:
+        print(f"pcsim: {exc}", file=sys.stderr)
+        return EXIT_USAGE
+    for key in ("csv", "mat"):
+        if res[key]:
+            print(res[key])
+    if res["left_out"]:
+        print(f"pcsim: not in the CSV (2-D): {', '.join(res['left_out'])}; see --mat",
+              file=sys.stderr)
+    return EXIT_OK
+
+
 def _cmd_sweep_plot(args: argparse.Namespace) -> int:
     from pcsim.sweep import plot_sweep
 
@@ -512,6 +519,17 @@ def build_parser() -> argparse.ArgumentParser:
     splot.add_argument("--output", "-o", metavar="FILE",
                        help="image file (.png or .svg; default DIR/plots/METRIC_vs_PARAM.png)")
     splot.set_defaults(func=_cmd_sweep_plot)
+
+    export = commands.add_parser(
+        "export", help="write a run's results as CSV (units in the headers) or MATLAB .mat",
+        description="Export RUN (a `pcsim run` output directory or its results.nc) as "
+                    "results.csv (one column per signal, header 'name [unit]') and/or "
+                    "results.mat (scipy.io.savemat: signals, time, units, attributes).")
+    export.add_argument("run", metavar="RUN", help="run directory or results.nc")
+    export.add_argument("--csv", action="store_true", help="write results.csv")
+    export.add_argument("--mat", action="store_true", help="write results.mat")
+    export.add_argument("--out", "-o", metavar="DIR", help="directory (default: RUN's)")
+    export.set_defaults(func=_cmd_export)
 
     modes = commands.add_parser(
         "modes", help="natural frequencies of the configured busbar on its supports",

@@ -24,7 +24,6 @@ base = {json.dumps(BASE)}
 speeds_kmh = [80.0]
 models = ["rigid", "rigid-flexible"]
 seeds = [1, 2]
-window_start_s = 0.2
 workers = 2
 
 [study.model.rigid]
@@ -36,6 +35,10 @@ stiffness = [100.0, 4000.0]
 [busbar]
 n_spans = 3
 probes = [15.0]
+
+[evaluation]
+exclude_start_spans = 1
+exclude_end_spans = 1
 """
 
 
@@ -82,8 +85,10 @@ def test_seed_key_goes_into_the_case_config(tmp_path):
     (("n_spans = 3", "n_spans = 0"), "study.model.rigid: busbar.n_spans", "must be >= 1"),
     (('models = ["rigid", "rigid-flexible"]', 'models = ["rigid", "bad name"]'),
      "study.models[1]", "must be a name"),
-    (("window_start_s = 0.2", "window_start_s = 0.2\nwindow_end_s = 0.1"),
-     "study.window_end_s", "must be 0"),
+    (("workers = 2", "workers = 2\nwindow_start_s = 0.2"), "study.window_start_s",
+     "moved: the evaluation is the case config's [evaluation] section"),
+    (("exclude_end_spans = 1", "exclude_end_spans = -1"),
+     "study.model.rigid: evaluation.exclude_end_spans", "must be >= 0"),
 ])
 def test_bad_study_configs_name_the_key(tmp_path, edit, key, reason):
     old, new = edit
@@ -109,8 +114,10 @@ def test_aggregate_mean_and_spread_by_hand(tmp_path):
 
 
 def read_csv(path):
-    with open(path, newline="") as fh:
-        return list(csv.DictReader(fh))
+    """Rows keyed by column name: the headers carry units ("mean [N]"), stripped here."""
+    from pcsim.study.report import read_csv as read
+
+    return read(path)
 
 
 def test_short_study_end_to_end_through_the_cli(tmp_path):
@@ -122,6 +129,10 @@ def test_short_study_end_to_end_through_the_cli(tmp_path):
 
     rows = read_csv(out / "summary.csv")
     assert list(rows[0]) == SUMMARY_COLUMNS
+    header = (out / "summary.csv").read_text().splitlines()[0].split(",")
+    assert {"mean [N]", "std_spread [N]", "std_over_mean [1]", "loss_percent [%]",
+            "loss_longest_s [s]", "mid_peak_amp [m/s^2]", "std_paired_ci95_low [N]",
+            "std_paired_n_larger [1]", "speed_kmh [km/h]", "model"} <= set(header)
     assert [(r["speed_kmh"], r["model"], r["status"], r["n_ok"]) for r in rows] == [
         ("80.0", "rigid", "ok", "2"), ("80.0", "rigid-flexible", "ok", "2")]
     for r in rows:
@@ -138,7 +149,7 @@ def test_short_study_end_to_end_through_the_cli(tmp_path):
         for ext in ("png", "svg"):
             assert (out / "plots" / f"{stem}.{ext}").stat().st_size > 1000
     report = (out / "report.md").read_text()
-    for heading in ("## Contact force", "## Rigid-flexible against rigid",
+    for heading in ("## Contact force", "## Paired comparison, seed by seed", "## Acceptance",
                     "## Comparison with the paper", "### Reason for the differences",
                     "## Solver statistics and wall times", "## Configuration",
                     "plots/spectrum_v80.png"):
@@ -192,10 +203,74 @@ def test_full_four_speed_study(tmp_path):
     rows = read_csv(out / "summary.csv")
     assert len(rows) == 8 and all(r["status"] == "ok" and r["n_ok"] == "5" for r in rows)
     report = (out / "report.md").read_text()
-    assert report.count("the rigid-flexible SD is") == 4
+    assert report.count("the rigid-flexible σ minus the rigid σ is") == 4
     assert "Table 1 (pantograph parameters) is missing" in report  # discrepancy_note
     # the paper's finding 1: the mean contact force is the static one at every speed
     for r in rows:
         assert abs(float(r["mean"]) - 58.68) < 0.005 * 58.68, r
     for v in (20, 40, 60, 80):
         assert (out / "plots" / f"spectrum_v{v}.svg").exists()
+
+
+def test_attribution_quadrature_by_hand(tmp_path):
+    from pcsim.study.evaluate import attribution
+
+    text = SHORT.replace('models = ["rigid", "rigid-flexible"]',
+                         'models = ["rigid", "rigid-flexible", "smooth"]\n'
+                         'attribution_paths = ["rigid-flexible", "smooth"]')
+    text += '\n[study.model.smooth]\n"oscillator.damping" = [30.0, 30.0]\n'
+    s = load_study(write(tmp_path, text))
+    sds = {"rigid": 5.0, "rigid-flexible": 3.0, "smooth": 4.0}  # 3-4-5: the sum is the full
+    rows = [{"speed_kmh": c.speed_kmh, "model": c.model, "seed": c.seed, "status": "ok",
+             "std": sds[c.model] + (0.1 if c.seed == 2 else -0.1)} for c in s.cases]
+    (a,) = attribution(s, rows)
+    assert a["full"] == "rigid" and a["paths"] == pytest.approx({"rigid-flexible": 3.0,
+                                                                 "smooth": 4.0})
+    assert a["quadrature"] == pytest.approx(5.0) and a["ratio"] == pytest.approx(1.0)
+    assert a["within_10_percent"] is True
+    rows = [dict(r, std=2 * r["std"]) if r["model"] == "smooth" else r for r in rows]
+    (a,) = attribution(s, rows)
+    assert a["ratio"] == pytest.approx(math.sqrt(9 + 64) / 5) and not a["within_10_percent"]
+    bad = text.replace('attribution_paths = ["rigid-flexible", "smooth"]',
+                       'attribution_paths = ["rigid-flexible", "nope"]')
+    with pytest.raises(ConfigError) as info:
+        load_study(write(tmp_path, bad))
+    assert any(k == "study.attribution_paths[1]" for k, _ in info.value.errors)
+
+
+def test_attribution_rest_of_the_full_run_from_the_results(tmp_path):
+    """Full = path + another part: the rest (full minus path, sample by sample) is that
+    other part, uncorrelated with the path, and path and rest add in quadrature."""
+    import numpy as np
+
+    from pcsim.io import write_results
+    from pcsim.study.evaluate import attribution
+
+    text = SHORT.replace('models = ["rigid", "rigid-flexible"]',
+                         'models = ["rigid", "rigid-flexible"]\n'
+                         'attribution_paths = ["rigid-flexible"]')
+    s = load_study(write(tmp_path, text))
+    v = s.cases[0].config["load.speed"]
+    t = np.arange(0, 1.3, 1e-3)
+    x = 0.5 + v * t
+    other = 3.0 * np.sin(2 * np.pi * 4.0 * t)            # only in the full run
+    path = 2.0 * np.sin(2 * np.pi * 1.3 * t + 0.4)       # in both
+    rows = []
+    for c in s.cases:
+        f = 60.0 + path + (other if c.model == "rigid" else 0.0)
+        rel = os.path.join("cases", c.id, "results.nc")
+        os.makedirs(tmp_path / "cases" / c.id)
+        write_results(tmp_path / rel, t, {"contact_force": f, "contact_x": x},
+                      {"contact_force": "N", "contact_x": "m"})
+        rows.append({"id": c.id, "speed_kmh": c.speed_kmh, "model": c.model, "seed": c.seed,
+                     "status": "ok", "std": 1.0, "results_file": rel})
+    (a,) = attribution(s, rows, str(tmp_path))
+    r = a["rest"]["rigid-flexible"]
+    sec = (x >= 10.0) & (x <= 20.0)  # spans 2 of 3: the section of SHORT
+    assert r["n"] == 2
+    assert r["rest"] == pytest.approx(other[sec].std(), rel=1e-4)  # the 20 Hz filter: 3e-6
+    expected_corr = np.corrcoef(other[sec], path[sec])[0, 1]
+    assert r["corr"] == pytest.approx(expected_corr, abs=1e-3)
+    full = (path + other)[sec]
+    assert r["rest_ratio"] == pytest.approx(math.hypot(path[sec].std(), other[sec].std())
+                                            / full.std(), rel=1e-3)

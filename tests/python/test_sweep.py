@@ -1,7 +1,6 @@
 """`pcsim sweep`: description errors, local against Dask distributed (bit for bit), resume
 after SIGKILL, failed and invalid cases, plots.  Short oscillator cases (2 spans, 0.3 s)."""
 
-import csv
 import json
 import os
 import signal
@@ -26,7 +25,6 @@ SWEEP = f"""
 [sweep]
 base = {json.dumps(BASE)}
 seeds = {{start = 1, stop = 5}}
-window_start_s = 0.05
 workers = 2
 
 [sweep.axes]
@@ -34,11 +32,15 @@ workers = 2
 busbar.span_length = {{start = 8.0, stop = 10.0, step = 2.0}}
 
 [simulation]
-t_end = 0.3
+t_end = 0.0
 
 [busbar]
 n_spans = 2
 probes = [5.0]
+
+[evaluation]        # the second span: the only whole one the contact point crosses
+exclude_start_spans = 1
+exclude_end_spans = 0
 """
 
 TIMEOUT = 120
@@ -56,8 +58,10 @@ def pcsim(*args, timeout=TIMEOUT):
 
 
 def read_csv(path):
-    with open(path, newline="") as fh:
-        return list(csv.DictReader(fh))
+    """Rows keyed by column name: the headers carry units ("mean [N]"), stripped here."""
+    from pcsim.study.report import read_csv as read
+
+    return read(path)
 
 
 def without_timing(rows):
@@ -258,10 +262,13 @@ def test_failed_and_invalid_cases_are_recorded_and_the_others_go_on(tmp_path):
 [[sweep.case]]
 "load.speed_kmh" = 70.0         # fine
 [simulation]
-t_end = 0.3
+t_end = 0.0
 [busbar]
 n_spans = 2
 probes = [5.0]
+[evaluation]
+exclude_start_spans = 1
+exclude_end_spans = 0
 """
     text = text.replace("workers = 2", 'workers = 1\nmode = "list"')
     out = tmp_path / "out"
@@ -284,11 +291,11 @@ def test_changed_base_makes_cases_stale_and_reruns_them(reference, tmp_path):
         "[60, 80.0]", "[60]")
     p = pcsim("sweep", write(tmp_path, one), "--out", out)
     assert p.returncode == 0, p.stderr
-    one = one.replace("t_end = 0.3", "t_end = 0.25")
+    one = one.replace("t_end = 0.0", "t_end = 1.2")  # past the busbar end: allowed here
     p = pcsim("sweep", write(tmp_path, one), "--out", out)
     assert p.returncode == 0 and "0 already done, 2 run" in p.stderr, p.stderr
-    # another evaluation (sweep.* key) also makes the cases stale
-    p = pcsim("sweep", write(tmp_path, one), "--out", out, "--set", "sweep.window_start_s=0.1")
+    # another evaluation ([evaluation], part of the case config) also makes them stale
+    p = pcsim("sweep", write(tmp_path, one), "--out", out, "--set", "evaluation.lowpass_hz=10")
     assert p.returncode == 0 and "0 already done, 2 run" in p.stderr, p.stderr
 
 
@@ -308,3 +315,27 @@ def test_sweep_plot_cli_and_function(reference, tmp_path):
     assert (tmp_path / "m.svg").stat().st_size > 5000
     p = pcsim("sweep-plot", out, "--x", "load.speed_kmh", "--y", "nope")
     assert p.returncode == 2 and "--y nope" in p.stderr
+
+
+def test_paired_csv_compares_each_combination_with_the_first_seed_by_seed(reference):
+    from pcsim.metrics import paired_difference
+
+    _, out = reference
+    cat = read_csv(out / "catalog.csv")
+    pairs = read_csv(out / "paired.csv")
+    assert len(pairs) == 3  # 2 speeds x 2 spans, the first is the reference
+    header = (out / "paired.csv").read_text().splitlines()[0]
+    assert "std_paired_ci95_low [N]" in header and "load.speed_kmh [km/h]" in header
+    first = (cat[0]["load.speed_kmh"], cat[0]["busbar.span_length"])
+    for p in pairs:
+        assert (p["ref load.speed_kmh"], p["ref busbar.span_length"]) == first
+        a = {r["track.seed"]: float(r["std"]) for r in cat
+             if (r["load.speed_kmh"], r["busbar.span_length"]) == first}
+        b = {r["track.seed"]: float(r["std"]) for r in cat
+             if (r["load.speed_kmh"], r["busbar.span_length"]) ==
+             (p["load.speed_kmh"], p["busbar.span_length"])}
+        seeds = sorted(a)
+        d = paired_difference([a[s] for s in seeds], [b[s] for s in seeds])
+        assert int(p["std_paired_n"]) == 5
+        assert float(p["std_paired_diff"]) == pytest.approx(d["mean_diff"], rel=1e-12)
+        assert int(p["std_paired_n_larger"]) == d["n_pos"]

@@ -9,6 +9,8 @@ import os
 from collections import defaultdict
 from typing import Any
 
+from pcsim.study.report import strip_unit
+
 __all__ = ["plot_sweep", "read_catalog"]
 
 
@@ -28,7 +30,9 @@ def _num(text: str) -> Any:
 def read_catalog(out: str) -> tuple[list[dict[str, Any]], dict[str, Any]]:
     """Rows of ``out/catalog.csv`` (numbers parsed; empty cells NaN) and ``out/sweep.json``."""
     with open(os.path.join(out, "catalog.csv"), newline="", encoding="utf-8") as fh:
-        rows = [{k: (v if k in ("id", "status", "message", "results_file") else _num(v))
+        # headers carry units ("std [N]"): the columns are named without them
+        rows = [{strip_unit(k): (v if strip_unit(k) in ("id", "status", "message",
+                                                       "results_file") else _num(v))
                  for k, v in r.items()} for r in csv.DictReader(fh)]
     info: dict[str, Any] = {}
     path = os.path.join(out, "sweep.json")
@@ -110,8 +114,11 @@ def plot_sweep(out: str, x: str, y: str, *, where: dict[str, Any] | None = None,
                         "high": high.tolist(), "n": [len(data[v]) for v in xs]}
     n_seeds = max(n for ln in lines.values() for n in ln["n"])
     spread = {"sd": "± 1 SD", "range": "min to max"}[band]
-    ax.set_xlabel(x)
-    ax.set_ylabel(y)
+    from pcsim.study.report import column_unit
+
+    xu, yu = column_unit(x, ""), column_unit(y, "unit of evaluation.spectrum_signal")
+    ax.set_xlabel(x + (f", {xu}" if xu and xu not in ("-", "1") else ""))
+    ax.set_ylabel(y + (f", {yu}" if yu and yu not in ("-", "1") else ""))
     ax.set_title(f"{y} against {x}" + (f" (mean over {n_seeds} seeds, band {spread})"
                                        if n_seeds > 1 else ""), fontsize=10)
     ax.grid(True, alpha=0.3)
