@@ -351,12 +351,14 @@ def test_car_crossing_flexible_girders_against_an_independent_model():
     """The car at 80 km/h on a smooth track over flexible girders (stiff bearings: simply
     supported), both bogies crossing the joint at 22 m, against the independent vertical
     model of reference/car_on_girders.py (girders by modal superposition, linear tires and
-    suspension, trapezoidal rule). Girder midspan deflections: measured within 3.6e-4 of
-    their peak (bound 1e-3). Bogie vertical accelerations (pcsim's by central differences of
-    the 1 kHz bogie heights): RMS error measured 0.9 % (front) and 1.3 % (rear) of the peak,
-    bound 2 %; largest error after the first 0.1 s 1.1 % and 1.8 %, bound 3 %. In the first
-    10 ms pcsim's bogies start with a 0.02 m/s^2 larger acceleration than the reference's (up
-    to 3.7 % of the peak, decaying in 0.05 s): a start-up detail the plane model leaves out."""
+    suspension, trapezoidal rule). Girder midspan deflections (peaks 8.8 and 7.5 mm): measured
+    within 2.9e-4 of their peak (bound 1e-3). Bogie vertical accelerations (pcsim's by central
+    differences of the 1 kHz bogie heights; peaks 0.85 and 0.50 m/s^2): RMS error measured
+    0.38 % (front) and 0.64 % (rear) of the peak, bound 2 %; largest error after the first
+    0.1 s 1.1 % and 1.8 %, bound 3 %. In the first 10 ms pcsim's bogies start with a
+    0.02 m/s^2 larger acceleration than the reference's (2.3 and 3.7 % of the peak, decaying
+    in 0.05 s): a start-up detail the plane model leaves out, not found. Before the guide
+    tires' pitch slip entered the reference, the errors were 5 and 9 %: the check sees it."""
     ov = {"load.speed_kmh": 80.0, "simulation.t_end": 1.3, "track.spectrum": "none",
           "track_beam.bearing_stiffness_vertical": 1e13,
           "track_beam.bearing_stiffness_lateral": 1e13, "solver.rtol": 1e-7,
