@@ -381,3 +381,36 @@ def test_car_crossing_flexible_girders_against_an_independent_model():
         assert np.sqrt(np.mean((acc - ar) ** 2)) < 0.02 * peak
         late = t[1:-1] > 0.1
         assert np.max(np.abs(acc - ar)[late]) < 0.03 * peak
+
+
+def test_flexible_girder_model_jacobian_against_finite_differences():
+    """The assembled car-on-girders model's Jacobian (the tires' links, the girder coupling,
+    the brackets on the girders) against central differences of its residual, at a moving
+    state off equilibrium, column by column. A sign or a missing term in any coupling entry
+    fails it."""
+    import scipy.sparse as sp
+
+    cfg = _girder_config(**{"load.speed_kmh": 60.0, "simulation.t_end": 0.5,
+                            "busbar.n_spans": 4})
+    cal = M.calibrate_preload(cfg)
+    model = M.build_model(cfg, preload=cal["preload"], track=cal["track"])
+    y = M.moving_start_state(model, cal["state"], cfg.to_dict()["load"]["speed"])
+    rng = np.random.default_rng(3)
+    n = model.size
+    y = y + 1e-4 * rng.standard_normal(n) * np.maximum(np.abs(y), 1e-3)
+    yp = 1e-3 * rng.standard_normal(n)
+    t, cj = 0.37, 250.0
+    data, indices, indptr = model.jacobian(t, y, yp, cj)
+    J = sp.csc_matrix((data, indices, indptr), shape=(n, n)).toarray()
+    fd = np.zeros((n, n))
+    for j in range(n):
+        h = 1e-6 * max(1.0, abs(y[j]))
+        e = np.zeros(n)
+        e[j] = h
+        rp = np.array(model.residual(t, y + e, yp + cj * e))
+        rm = np.array(model.residual(t, y - e, yp - cj * e))
+        fd[:, j] = (rp - rm) / (2 * h)
+    assert np.all(np.isfinite(J))
+    scale = np.maximum(np.abs(fd).max(axis=1, keepdims=True), 1.0)
+    err = np.abs(J - fd) / scale
+    assert err.max() < 1e-5, np.unravel_index(np.argmax(err), err.shape)
