@@ -165,7 +165,10 @@ def track_profiles(v: Mapping[str, Mapping[str, Any]], x_car0: float, travel: fl
                                width_psd_ratio=t["width_psd_ratio"])
     out = {}
     for (surface, side), p in track.profiles.items():
-        values = p.values * scale + np.asarray(extra[surface](p.x), dtype=float)
+        # each surface's random part from the same seed whichever others are on, so that a
+        # path run alone is the same realisation as in the full run
+        s = scale if surface in t["rough_surfaces"] else 0.0
+        values = p.values * s + np.asarray(extra[surface](p.x), dtype=float)
         out[(surface, side)] = irr.SampledProfile(p.x0, p.dx, values, p.name)
     return out
 

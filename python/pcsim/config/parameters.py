@@ -666,6 +666,11 @@ TRACK = Section(
            "correlated at 0.95).", ge=0.0),
         _f("scale", "-", 1.0, "Factor on every random profile (0 switches the random "
            "irregularity off).", ge=0.0),
+        Param("rough_surfaces", list, "-", default=["running", "guiding", "stabilizing"],
+              choices=("running", "guiding", "stabilizing"), max_len=3, doc=(
+            "Surfaces that carry the random roughness (the others are smooth; each surface's "
+            "realisation is the same whichever others are on, so one path can be run alone "
+            "for source attribution: study.attribution_paths). Default: all three.")),
         _f("beam_span", "m", 22.0, "Track-beam span length for the deterministic parts "
            "below. Default: model notes 1, simply supported spans of about 20-22 m.", gt=0.0),
         _f("span_sag", "m", 0.0, "Amplitude of a half-sine sag of the running surface in "
