@@ -378,6 +378,7 @@ PYBIND11_MODULE(_core, m) {
       .def_readwrite("atol", &SolverOptions::atol)
       .def_readwrite("atol_rate", &SolverOptions::atol_rate)
       .def_readwrite("atol_multiplier", &SolverOptions::atol_multiplier)
+      .def_readwrite("error_norm", &SolverOptions::error_norm)
       .def_readwrite("max_step", &SolverOptions::max_step)
       .def_readwrite("initial_step", &SolverOptions::initial_step)
       .def_readwrite("max_steps", &SolverOptions::max_steps)

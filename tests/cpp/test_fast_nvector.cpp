@@ -1,5 +1,5 @@
 // pcsim's replacement N_Vector kernels against SUNDIALS' own serial operations (the second
-// implementation): weighted RMS norms with and without a mask, linear combinations of 1..10
+// implementation): weighted RMS and max norms with and without a mask, linear combinations of 1..10
 // vectors (10 takes the library fallback), linear sums, scalings, constants and their
 // vector-array forms, with the result aliasing an input as IDA does, on a length that is
 // not a multiple of the unrolling.
@@ -36,8 +36,31 @@ int main() {
   CHECK_CLOSE(fast_nvector::wrms_norm(x, w), N_VWrmsNorm_Serial(x, w), 1e-14, "wrms norm");
   CHECK_CLOSE(fast_nvector::wrms_norm_mask(x, w, id), N_VWrmsNormMask_Serial(x, w, id), 1e-14,
               "masked wrms norm");
+  // the weighted max norm against SUNDIALS' max norm of the product x .* w (exact: no sums)
+  {
+    N_Vector xw = N_VNew_Serial(n, ctx);
+    N_VProd_Serial(x, w, xw);
+    CHECK(fast_nvector::wmax_norm(x, w) == N_VMaxNorm_Serial(xw), "weighted max norm");
+    for (sunindextype i = 0; i < n; ++i)
+      if (NV_Ith_S(id, i) == 0.0) NV_Ith_S(xw, i) = 0.0;
+    CHECK(fast_nvector::wmax_norm_mask(x, w, id) == N_VMaxNorm_Serial(xw), "masked max norm");
+    // the largest entry where the mask is 0 does not count; NaN and infinity are not lost
+    N_Vector big = N_VClone(x);
+    N_VScale_Serial(1.0, x, big);
+    NV_Ith_S(big, 3) = 1e300;  // id[3] = 0
+    CHECK(fast_nvector::wmax_norm_mask(big, w, id) == N_VMaxNorm_Serial(xw), "masked entry");
+    for (sunindextype at : {sunindextype(5), n - 1}) {  // in the unrolled loop and the tail
+      N_VScale_Serial(1.0, x, big);
+      NV_Ith_S(big, at) = NAN;
+      CHECK(std::isnan(fast_nvector::wmax_norm(big, w)), "NaN at %ld propagates", long(at));
+      NV_Ith_S(big, at) = INFINITY;
+      CHECK(!std::isfinite(fast_nvector::wmax_norm(big, w)), "infinity at %ld", long(at));
+    }
+    N_VDestroy(big), N_VDestroy(xw);
+  }
   N_VConst(0.0, id);
   CHECK(fast_nvector::wrms_norm_mask(x, w, id) == 0.0, "all masked out");
+  CHECK(fast_nvector::wmax_norm_mask(x, w, id) == 0.0, "all masked out (max)");
 
   for (int nvec = 1; nvec <= 10; ++nvec) {
     std::vector<N_Vector> X;
@@ -122,6 +145,20 @@ int main() {
   N_VEnableFusedOps_Serial(x, SUNTRUE);
   use_fast_nvector_ops(x);
   CHECK(x->ops->nvscalevectorarray == fast_nvector::scale_vector_array, "fused: replaced");
+  // the max norm replaces every weighted norm IDA could call
+  use_fast_nvector_ops(x, ErrorNorm::kMax);
+  CHECK(x->ops->nvwrmsnorm == fast_nvector::wmax_norm, "max norm installed");
+  CHECK(x->ops->nvwrmsnormmask == fast_nvector::wmax_norm_mask, "masked max norm installed");
+  {
+    N_Vector X2[2] = {N_VClone(x), N_VClone(x)}, W2[2] = {w, w};
+    N_VScale_Serial(1.0, w, X2[0]), N_VScale_Serial(-2.0, w, X2[1]);
+    double nrm[2];
+    x->ops->nvwrmsnormvectorarray(2, X2, W2, nrm);
+    CHECK(nrm[0] == fast_nvector::wmax_norm(X2[0], w) &&
+              nrm[1] == fast_nvector::wmax_norm(X2[1], w),
+          "vector-array norm is the max norm");
+    N_VDestroy(X2[0]), N_VDestroy(X2[1]);
+  }
   N_VDestroy(y), N_VDestroy(x), N_VDestroy(w), N_VDestroy(id);
   SUNContext_Free(&ctx);
   return pcsim_report("test_fast_nvector");

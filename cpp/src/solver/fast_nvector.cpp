@@ -29,6 +29,32 @@ double wsqr_sum(const double* x, const double* w, const double* id, sunindextype
   return (s0 + s1) + (s2 + s3);
 }
 
+// max_i |x_i w_i| [id_i > 0]; four independent maxima so that the loop vectorises
+template <bool Masked>
+double wabs_max(const double* x, const double* w, const double* id, sunindextype n) {
+  double m0 = 0, m1 = 0, m2 = 0, m3 = 0;
+  double bad = 0;  // 0 unless an entry is NaN or infinite (which a comparison would drop)
+  sunindextype i = 0;
+  for (; i + 4 <= n; i += 4) {
+    double a0 = std::abs(x[i] * w[i]), a1 = std::abs(x[i + 1] * w[i + 1]);
+    double a2 = std::abs(x[i + 2] * w[i + 2]), a3 = std::abs(x[i + 3] * w[i + 3]);
+    if (Masked) {
+      a0 = id[i] > 0 ? a0 : 0.0, a1 = id[i + 1] > 0 ? a1 : 0.0;
+      a2 = id[i + 2] > 0 ? a2 : 0.0, a3 = id[i + 3] > 0 ? a3 : 0.0;
+    }
+    m0 = a0 > m0 ? a0 : m0, m1 = a1 > m1 ? a1 : m1;
+    m2 = a2 > m2 ? a2 : m2, m3 = a3 > m3 ? a3 : m3;
+    bad += (a0 + a1 + a2 + a3) * 0.0;
+  }
+  for (; i < n; ++i) {
+    const double a = (!Masked || id[i] > 0) ? std::abs(x[i] * w[i]) : 0.0;
+    m0 = a > m0 ? a : m0;
+    bad += a * 0.0;
+  }
+  // a NaN entry must not vanish from the norm: IDA then rejects the step, as with its own
+  return std::max(std::max(m0, m1), std::max(m2, m3)) + bad;
+}
+
 template <int K>
 void combine(const double* c, double* const* x, double* z, sunindextype n) {
   for (sunindextype i = 0; i < n; ++i) {
@@ -49,6 +75,14 @@ double wrms_norm_mask(N_Vector x, N_Vector w, N_Vector id) {
   const sunindextype n = NV_LENGTH_S(x);
   return std::sqrt(wsqr_sum<true>(NV_DATA_S(x), NV_DATA_S(w), NV_DATA_S(id), n) /
                    static_cast<double>(n));
+}
+
+double wmax_norm(N_Vector x, N_Vector w) {
+  return wabs_max<false>(NV_DATA_S(x), NV_DATA_S(w), nullptr, NV_LENGTH_S(x));
+}
+
+double wmax_norm_mask(N_Vector x, N_Vector w, N_Vector id) {
+  return wabs_max<true>(NV_DATA_S(x), NV_DATA_S(w), NV_DATA_S(id), NV_LENGTH_S(x));
 }
 
 int linear_combination(int nvec, double* c, N_Vector* X, N_Vector z) {
@@ -103,11 +137,34 @@ int scale_vector_array(int nvec, double* c, N_Vector* X, N_Vector* Z) {
   return 0;
 }
 
+namespace {
+// the vector-array forms of the norms (IDA 6.4 does not call them; installed so that no
+// path measures with the other norm)
+template <double (*Norm)(N_Vector, N_Vector)>
+int norm_vector_array(int nvec, N_Vector* X, N_Vector* W, double* nrm) {
+  for (int k = 0; k < nvec; ++k) nrm[k] = Norm(X[k], W[k]);
+  return 0;
+}
+template <double (*Norm)(N_Vector, N_Vector, N_Vector)>
+int norm_mask_vector_array(int nvec, N_Vector* X, N_Vector* W, N_Vector id, double* nrm) {
+  for (int k = 0; k < nvec; ++k) nrm[k] = Norm(X[k], W[k], id);
+  return 0;
+}
+}  // namespace
+
 }  // namespace fast_nvector
 
-void use_fast_nvector_ops(N_Vector v) {
-  v->ops->nvwrmsnorm = fast_nvector::wrms_norm;
-  v->ops->nvwrmsnormmask = fast_nvector::wrms_norm_mask;
+void use_fast_nvector_ops(N_Vector v, ErrorNorm norm) {
+  using namespace fast_nvector;
+  const bool max = norm == ErrorNorm::kMax;
+  v->ops->nvwrmsnorm = max ? wmax_norm : wrms_norm;
+  v->ops->nvwrmsnormmask = max ? wmax_norm_mask : wrms_norm_mask;
+  if (v->ops->nvwrmsnormvectorarray)
+    v->ops->nvwrmsnormvectorarray =
+        max ? norm_vector_array<wmax_norm> : norm_vector_array<wrms_norm>;
+  if (v->ops->nvwrmsnormmaskvectorarray)
+    v->ops->nvwrmsnormmaskvectorarray =
+        max ? norm_mask_vector_array<wmax_norm_mask> : norm_mask_vector_array<wrms_norm_mask>;
   v->ops->nvlinearcombination = fast_nvector::linear_combination;
   v->ops->nvlinearsum = fast_nvector::linear_sum;
   v->ops->nvscale = fast_nvector::scale;

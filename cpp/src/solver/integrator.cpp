@@ -332,6 +332,9 @@ void SolverOptions::validate() const {
   positive(atol, "atol");
   positive(atol_rate, "atol_rate");
   positive(atol_multiplier, "atol_multiplier");
+  if (error_norm != "max" && error_norm != "rms")
+    throw std::invalid_argument("solver.error_norm: must be 'max' or 'rms', got '" +
+                                error_norm + "'");
   nonneg(max_step, "max_step");
   nonneg(initial_step, "initial_step");
   if (max_steps < 1) throw std::invalid_argument("solver.max_steps: must be >= 1");
@@ -557,7 +560,7 @@ Result Integrator::run(const ProgressFn& progress) {
     // every vector of the run is a clone of y, so all use the same kernels (IDA dispatches
     // on the output vector: y' returned through a plain serial vector took the slow path)
     N_VEnableFusedOps_Serial(s.y, SUNTRUE);
-    use_fast_nvector_ops(s.y);
+    use_fast_nvector_ops(s.y, opt_.error_norm == "max" ? ErrorNorm::kMax : ErrorNorm::kRms);
     s.yp = N_VClone(s.y);
     s.id = N_VClone(s.y);
     std::memcpy(N_VGetArrayPointer(s.id), ids.data(), sizeof(double) * n);

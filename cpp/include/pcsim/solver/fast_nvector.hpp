@@ -10,13 +10,22 @@
 
 namespace pcsim {
 
+// The norm IDA measures every error and Newton update with (its error test, Newton's
+// convergence test, step and order selection all call the vector's weighted norm).
+// kRms: SUNDIALS' weighted RMS, sqrt(sum (x_i w_i)^2 / n). kMax: max_i |x_i w_i|, so that
+// every unknown's estimate stays within its own tolerance 1 / w_i whatever the number of
+// other unknowns (see SolverOptions::error_norm).
+enum class ErrorNorm { kRms, kMax };
+
 // Installs the kernels on v's operation table; clones made afterwards (IDA's work vectors)
 // inherit them. v must be a serial vector.
-void use_fast_nvector_ops(N_Vector v);
+void use_fast_nvector_ops(N_Vector v, ErrorNorm norm = ErrorNorm::kRms);
 
 namespace fast_nvector {
 double wrms_norm(N_Vector x, N_Vector w);
 double wrms_norm_mask(N_Vector x, N_Vector w, N_Vector id);
+double wmax_norm(N_Vector x, N_Vector w);
+double wmax_norm_mask(N_Vector x, N_Vector w, N_Vector id);
 int linear_combination(int nvec, double* c, N_Vector* X, N_Vector z);
 void linear_sum(double a, N_Vector x, double b, N_Vector y, N_Vector z);
 void scale(double c, N_Vector x, N_Vector z);
