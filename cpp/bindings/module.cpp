@@ -379,6 +379,7 @@ PYBIND11_MODULE(_core, m) {
       .def_readwrite("atol_rate", &SolverOptions::atol_rate)
       .def_readwrite("atol_multiplier", &SolverOptions::atol_multiplier)
       .def_readwrite("error_norm", &SolverOptions::error_norm)
+      .def_readwrite("error_norm_block", &SolverOptions::error_norm_block)
       .def_readwrite("max_step", &SolverOptions::max_step)
       .def_readwrite("initial_step", &SolverOptions::initial_step)
       .def_readwrite("max_steps", &SolverOptions::max_steps)

@@ -229,6 +229,7 @@ def solver_options(cfg: Any) -> _core.SolverOptions:
     s = v["solver"]
     o = _core.SolverOptions()
     o.rtol = s["rtol"]
+    o.error_norm = s["error_norm"]  # see solver.error_norm
     multibody = v["load"]["kind"] in ("pantograph", "vehicle")
     o.atol = s["atol"] or (1e-9 if multibody else 1e-8)  # see solver.atol
     o.max_step, o.initial_step = s["max_step"], s["initial_step"]

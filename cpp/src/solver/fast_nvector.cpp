@@ -1,6 +1,7 @@
 #include "pcsim/solver/fast_nvector.hpp"
 
 #include <cmath>
+#include <vector>
 
 #include <nvector/nvector_serial.h>
 
@@ -75,6 +76,37 @@ double wrms_norm_mask(N_Vector x, N_Vector w, N_Vector id) {
   const sunindextype n = NV_LENGTH_S(x);
   return std::sqrt(wsqr_sum<true>(NV_DATA_S(x), NV_DATA_S(w), NV_DATA_S(id), n) /
                    static_cast<double>(n));
+}
+
+namespace {
+thread_local const std::vector<sunindextype>* t_blocks = nullptr;
+
+// max over blocks b of sqrt(sum_{i in b} (x_i w_i)^2 [id_i > 0] / |b|)
+template <bool Masked>
+double block_norm(N_Vector x, N_Vector w, N_Vector id) {
+  const sunindextype n = NV_LENGTH_S(x);
+  const std::vector<sunindextype>* b = t_blocks;
+  if (!b || b->empty() || b->back() != n)  // no table for this length: one block
+    return std::sqrt(wsqr_sum<Masked>(NV_DATA_S(x), NV_DATA_S(w), Masked ? NV_DATA_S(id) : nullptr, n) /
+                     static_cast<double>(n));
+  const double *xd = NV_DATA_S(x), *wd = NV_DATA_S(w), *idd = Masked ? NV_DATA_S(id) : nullptr;
+  double m = 0, bad = 0;
+  sunindextype lo = 0;
+  for (sunindextype hi : *b) {
+    const double s = wsqr_sum<Masked>(xd + lo, wd + lo, Masked ? idd + lo : nullptr, hi - lo) /
+                     static_cast<double>(hi - lo);
+    m = s > m ? s : m;
+    bad += s * 0.0;  // NaN or infinity must not be dropped by the comparison
+    lo = hi;
+  }
+  return std::sqrt(m) + bad;
+}
+}  // namespace
+
+void set_norm_blocks(const std::vector<sunindextype>* ends) { t_blocks = ends; }
+double wblock_norm(N_Vector x, N_Vector w) { return block_norm<false>(x, w, nullptr); }
+double wblock_norm_mask(N_Vector x, N_Vector w, N_Vector id) {
+  return block_norm<true>(x, w, id);
 }
 
 double wmax_norm(N_Vector x, N_Vector w) {
@@ -156,15 +188,17 @@ int norm_mask_vector_array(int nvec, N_Vector* X, N_Vector* W, N_Vector id, doub
 
 void use_fast_nvector_ops(N_Vector v, ErrorNorm norm) {
   using namespace fast_nvector;
-  const bool max = norm == ErrorNorm::kMax;
-  v->ops->nvwrmsnorm = max ? wmax_norm : wrms_norm;
-  v->ops->nvwrmsnormmask = max ? wmax_norm_mask : wrms_norm_mask;
+  const bool max = norm == ErrorNorm::kMax, block = norm == ErrorNorm::kBlock;
+  v->ops->nvwrmsnorm = max ? wmax_norm : block ? wblock_norm : wrms_norm;
+  v->ops->nvwrmsnormmask = max ? wmax_norm_mask : block ? wblock_norm_mask : wrms_norm_mask;
   if (v->ops->nvwrmsnormvectorarray)
-    v->ops->nvwrmsnormvectorarray =
-        max ? norm_vector_array<wmax_norm> : norm_vector_array<wrms_norm>;
+    v->ops->nvwrmsnormvectorarray = max     ? norm_vector_array<wmax_norm>
+                                    : block ? norm_vector_array<wblock_norm>
+                                            : norm_vector_array<wrms_norm>;
   if (v->ops->nvwrmsnormmaskvectorarray)
-    v->ops->nvwrmsnormmaskvectorarray =
-        max ? norm_mask_vector_array<wmax_norm_mask> : norm_mask_vector_array<wrms_norm_mask>;
+    v->ops->nvwrmsnormmaskvectorarray = max     ? norm_mask_vector_array<wmax_norm_mask>
+                                        : block ? norm_mask_vector_array<wblock_norm_mask>
+                                                : norm_mask_vector_array<wrms_norm_mask>;
   v->ops->nvlinearcombination = fast_nvector::linear_combination;
   v->ops->nvlinearsum = fast_nvector::linear_sum;
   v->ops->nvscale = fast_nvector::scale;

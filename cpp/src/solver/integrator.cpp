@@ -332,9 +332,10 @@ void SolverOptions::validate() const {
   positive(atol, "atol");
   positive(atol_rate, "atol_rate");
   positive(atol_multiplier, "atol_multiplier");
-  if (error_norm != "max" && error_norm != "rms")
-    throw std::invalid_argument("solver.error_norm: must be 'max' or 'rms', got '" +
+  if (error_norm != "max" && error_norm != "rms" && error_norm != "block")
+    throw std::invalid_argument("solver.error_norm: must be 'max', 'block' or 'rms', got '" +
                                 error_norm + "'");
+  if (error_norm_block < 1) throw std::invalid_argument("solver.error_norm_block: must be >= 1");
   nonneg(max_step, "max_step");
   nonneg(initial_step, "initial_step");
   if (max_steps < 1) throw std::invalid_argument("solver.max_steps: must be >= 1");
@@ -552,6 +553,27 @@ Result Integrator::run(const ProgressFn& progress) {
   };
 
   const std::vector<double> ids = model_.differential_ids();
+  // blocks of the block norm: each component's runs of one unknown kind, cut into pieces of
+  // at most error_norm_block unknowns of nearly equal size
+  std::vector<sunindextype> block_ends;
+  {
+    const std::vector<int> kinds = model_.unknown_kinds();
+    for (auto& c : model_.components()) {
+      Index lo = c->offset();
+      const Index end = c->offset() + c->size();
+      while (lo < end) {
+        Index hi = lo + 1;
+        while (hi < end && kinds[hi] == kinds[lo]) ++hi;
+        const Index len = hi - lo, pieces = (len + opt_.error_norm_block - 1) / opt_.error_norm_block;
+        for (Index p = 1; p <= pieces; ++p) block_ends.push_back(lo + len * p / pieces);
+        lo = hi;
+      }
+    }
+  }
+  struct BlockGuard {
+    explicit BlockGuard(const std::vector<sunindextype>* b) { fast_nvector::set_norm_blocks(b); }
+    ~BlockGuard() { fast_nvector::set_norm_blocks(nullptr); }
+  } block_guard(&block_ends);
   Sundials s;
   try {
     check(SUNContext_Create(nullptr, &s.ctx), "SUNContext_Create");
@@ -560,7 +582,9 @@ Result Integrator::run(const ProgressFn& progress) {
     // every vector of the run is a clone of y, so all use the same kernels (IDA dispatches
     // on the output vector: y' returned through a plain serial vector took the slow path)
     N_VEnableFusedOps_Serial(s.y, SUNTRUE);
-    use_fast_nvector_ops(s.y, opt_.error_norm == "max" ? ErrorNorm::kMax : ErrorNorm::kRms);
+    use_fast_nvector_ops(s.y, opt_.error_norm == "max"     ? ErrorNorm::kMax
+                              : opt_.error_norm == "block" ? ErrorNorm::kBlock
+                                                           : ErrorNorm::kRms);
     s.yp = N_VClone(s.y);
     s.id = N_VClone(s.y);
     std::memcpy(N_VGetArrayPointer(s.id), ids.data(), sizeof(double) * n);

@@ -136,6 +136,17 @@ SOLVER = Section(
             "whose index-2 iteration matrices have condition numbers of 1e17-1e20: with 1e-6 a "
             "stiffened rigid-flexible pantograph failed Newton at t = 0 (measured), 1e-4 runs "
             "every case.")),
+        Param("error_norm", str, "-", default="block", choices=("block", "max", "rms"), doc=(
+            "Norm of IDA's error and Newton tests over the weighted errors "
+            "e_i / (rtol |y_i| + atol_i). 'rms': IDA's own root mean square over all "
+            "unknowns; on a long busbar, nearly all of them at rest far from the contact, the "
+            "error it allows near the contact grows like the square root of the length. "
+            "'max': the largest, every unknown within its own tolerance. 'block' (default): "
+            "the largest RMS over blocks of at most 64 unknowns of one kind and component "
+            "(32 busbar nodes): independent of the length like 'max', each unknown within 8x "
+            "its tolerance, and far fewer error-test failures than 'max' where the contact "
+            "crosses element boundaries. Measured (benchmarks/bench_accuracy.py, "
+            "benchmarks/README.md).")),
         Param("max_step", float, "s", default=0.0, ge=0.0, doc=(
             "Largest internal step; 0 = unlimited (IDA's default).")),
         Param("initial_step", float, "s", default=0.0, ge=0.0, doc=(

@@ -21,13 +21,20 @@ struct SolverOptions {
   // Tied to atol it would demand 1e-10 N of a reaction at tight tolerances, which the
   // iteration matrix of an index-2 system at tiny steps cannot deliver.
   double atol_multiplier = 1e-6;
-  // The norm of IDA's error and Newton tests: "max" (max_i |e_i| / (rtol |y_i| + atol_i)) or
-  // "rms" (IDA's own, sqrt(sum_i (e_i w_i)^2 / n)). The RMS divides by the count of all
-  // unknowns: on a long busbar nearly all of them are at rest, far from the moving contact,
-  // so the error allowed near the contact grows like sqrt(length) (measured: the oscillator's
-  // contact-force SD +1.1 % off at 100 m, +5 % at 1 km at rtol 1e-6, atol 1e-8). The max
-  // norm holds each unknown to its own tolerance whatever the line's length.
-  std::string error_norm = "max";
+  // The norm of IDA's error and Newton tests over the weighted errors e_i w_i,
+  // w_i = 1 / (rtol |y_i| + atol_i):
+  //   "rms"   IDA's own, sqrt(sum_i (e_i w_i)^2 / n). It divides by the count of all
+  //           unknowns: on a long busbar nearly all of them are at rest, far from the moving
+  //           contact, so the error it allows near the contact grows like sqrt(length).
+  //   "max"   max_i |e_i w_i|: every unknown within its own tolerance.
+  //   "block" the largest RMS over blocks of at most error_norm_block unknowns (each
+  //           component's runs of one unknown kind, cut into nearly equal pieces): each
+  //           unknown within sqrt(error_norm_block) of its tolerance, any block of them
+  //           within it in the RMS, whatever the number of other unknowns; smoother than
+  //           "max" where the moving load crosses element boundaries (far fewer error-test
+  //           failures, measured: benchmarks/README.md).
+  std::string error_norm = "block";
+  Index error_norm_block = 64;
   double max_step = 0;      // s, 0 = no limit
   double initial_step = 0;  // s, 0 = IDA's estimate
   long max_steps = 50000;   // internal steps allowed between two output times

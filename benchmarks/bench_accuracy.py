@@ -1,0 +1,238 @@
+#!/usr/bin/env python3
+"""Benchmark: is the contact-force accuracy at the default solver settings independent of the
+busbar's length? (issue 14, target 1)
+
+Prints figures and errors; it is a benchmark, not a test (nothing here asserts).
+
+Cases: the two-mass oscillator of examples/oscillator_multispan.toml (0.25 m elements,
+supports every 10 m, pinned ends, 80 km/h from x0 = 0.5 m) on busbars of 100 m, 1 km and
+10 km; the car of examples/chongqing_line3.toml's model (load.kind = 'vehicle', rigid-flexible
+pantograph, Table 2 irregularity, seed 1) on the same busbar, 100 m and 1 km. Every case of
+one model simulates the same motion over the same time (the oscillator 3 s, the car 1.5 s:
+the first 67 m / 33 m of the line), so the lengths differ only in how many busbar unknowns
+lie ahead of the contact, nearly all of them at rest: exactly what an RMS error norm divides
+by. Statistics: the contact force's mean, SD, max and min over t >= 0.5 s on the 1 ms output
+grid.
+
+For each case it runs the defaults (solver.error_norm = 'block'), the same with
+error_norm = 'rms' (IDA's own norm, pcsim's earlier default), and compares each with a
+converged reference (rtol 1e-8, atol 1e-11), printing the signed relative error of each
+statistic, the wall time, the real-time factor, the IDA steps and Newton iterations.
+
+References are costly (the 10 km one ~20 min), so they are computed once and kept in
+benchmarks/data/accuracy_reference.json with the settings, commit and wall time that made
+them:
+
+    PYTHONPATH=build/python python benchmarks/bench_accuracy.py                 # compare
+    PYTHONPATH=build/python python benchmarks/bench_accuracy.py --cases oscillator-100
+    PYTHONPATH=build/python python benchmarks/bench_accuracy.py --make-reference oscillator-100
+    PYTHONPATH=build/python python benchmarks/bench_accuracy.py --check-reference oscillator-100
+
+--check-reference re-runs a case 10x tighter (rtol 1e-9, atol 1e-12) and stores and prints
+its distance from the reference: the reference's own error bound.
+
+Every simulation runs in its own child process on one core with a wall-clock timeout.
+"""
+
+from __future__ import annotations
+
+import os
+
+for _v in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
+    os.environ[_v] = "1"  # one core, set before numpy is imported (also inherited by children)
+
+import argparse
+import json
+import platform
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+HERE = Path(__file__).resolve().parent
+REPO = HERE.parent
+CONFIG = REPO / "examples" / "oscillator_multispan.toml"
+REFERENCE_FILE = HERE / "data" / "accuracy_reference.json"
+
+T_SKIP = 0.5        # s, statistics over t >= T_SKIP
+TARGET = 5e-3       # issue 14: each statistic within 0.5 % of the converged reference
+STATS = ("mean", "std", "max", "min")
+CASES = {
+    "oscillator-100": ("oscillator", 100.0, 3.0),
+    "oscillator-1000": ("oscillator", 1000.0, 3.0),
+    "oscillator-10000": ("oscillator", 10000.0, 3.0),
+    "car-100": ("car", 100.0, 1.5),
+    "car-1000": ("car", 1000.0, 1.5),
+}
+REFERENCE = {"rtol": 1e-8, "atol": 1e-11}
+TIGHTER = {"rtol": 1e-9, "atol": 1e-12}
+VARIANTS = {"default": {}, "rms": {"error_norm": "rms"}}
+
+
+def make_config(case: str, solver: dict):
+    from pcsim.config import load_config
+
+    model, length, t_end = CASES[case]
+    base = load_config(str(CONFIG))
+    over = {"busbar.n_spans": int(round(length / base["busbar.span_length"])),
+            "busbar.probes": [], "simulation.t_end": t_end, "load.speed_kmh": 80.0}
+    if model == "car":
+        over.update({"load.kind": "vehicle", "pantograph.model": "rigid-flexible",
+                     "track.seed": 1})
+    over.update({f"solver.{k}": v for k, v in solver.items()})
+    return base.with_overrides(over)
+
+
+def run_child(case: str, solver: dict) -> dict:
+    """One simulation in this process (the child)."""
+    import numpy as np
+    from pcsim.model import simulate
+
+    cfg = make_config(case, solver)
+    t0 = time.perf_counter()
+    res = simulate(cfg)
+    wall = time.perf_counter() - t0
+    out = {"case": case, "solver": solver, "status": res.status, "message": res.message,
+           "wall": wall, "stats": {k: v for k, v in res.stats.items()
+                                   if isinstance(v, (int, float))},
+           "t_end": float(res.time[-1]) if res.time.size else 0.0,
+           "error_norm": cfg["solver.error_norm"], "rtol": cfg["solver.rtol"]}
+    if res.ok:
+        f = res.signals["contact_force"][res.time >= T_SKIP - 1e-12]
+        out["force"] = {"mean": float(f.mean()), "std": float(f.std()),
+                        "max": float(f.max()), "min": float(f.min()), "samples": int(f.size)}
+    return out
+
+
+def run(case: str, solver: dict, timeout: float) -> dict:
+    cmd = [sys.executable, str(Path(__file__).resolve()), "--child",
+           json.dumps({"case": case, "solver": solver})]
+    try:
+        p = subprocess.run(cmd, capture_output=True, text=True, timeout=timeout)
+    except subprocess.TimeoutExpired:
+        return {"case": case, "solver": solver, "status": "died",
+                "message": f"timeout after {timeout:g} s"}
+    if p.returncode != 0:
+        return {"case": case, "solver": solver, "status": "died",
+                "message": (p.stderr or p.stdout).strip().splitlines()[-1:]}
+    return json.loads(p.stdout.strip().splitlines()[-1])
+
+
+def errors(r: dict, ref: dict) -> dict:
+    return {k: r["force"][k] / ref["force"][k] - 1.0 for k in STATS}
+
+
+def git_commit() -> str:
+    try:
+        return subprocess.run(["git", "-C", str(REPO), "describe", "--always", "--dirty"],
+                              capture_output=True, text=True).stdout.strip()
+    except OSError:
+        return "?"
+
+
+def load_refs() -> dict:
+    return json.loads(REFERENCE_FILE.read_text()) if REFERENCE_FILE.exists() else {}
+
+
+def save_refs(refs: dict) -> None:
+    REFERENCE_FILE.parent.mkdir(exist_ok=True)
+    REFERENCE_FILE.write_text(json.dumps(refs, indent=1, sort_keys=True) + "\n")
+
+
+def fmt_err(e: dict) -> str:
+    return "  ".join(f"{k} {100 * e[k]:+.3f}%" for k in STATS)
+
+
+def line(name: str, r: dict, ref: dict | None) -> str:
+    if r.get("status") != "ok":
+        return f"  {name:8s} {r.get('status')}: {r.get('message')}"
+    st = r["stats"]
+    sim = r["t_end"]
+    s = (f"  {name:8s} wall {r['wall']:7.1f} s (core {st['wall_total']:6.1f} s, "
+         f"{sim / st['wall_total']:6.2f}x real time)  steps {st['steps']:6.0f}  "
+         f"Newton/step {st['nonlinear_iterations'] / max(st['steps'], 1):.2f}  "
+         f"err.test fails {st['error_test_failures']:.0f}")
+    if ref:
+        e = errors(r, ref)
+        worst = max(abs(v) for v in e.values())
+        s += f"\n           error vs reference: {fmt_err(e)}   worst {100 * worst:.3f} % " \
+             f"({'within' if worst <= TARGET else 'OUTSIDE'} the 0.5 % target)"
+    return s
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--child", help=argparse.SUPPRESS)
+    ap.add_argument("--cases", default=",".join(CASES),
+                    help="comma-separated subset of " + ", ".join(CASES))
+    ap.add_argument("--make-reference", metavar="CASES",
+                    help="compute and store the references of these cases (comma-separated)")
+    ap.add_argument("--check-reference", metavar="CASES",
+                    help="run these cases 10x tighter than the reference and store the gap")
+    ap.add_argument("--variants", default=",".join(VARIANTS),
+                    help="comma-separated subset of " + ", ".join(VARIANTS))
+    ap.add_argument("--timeout", type=float, default=3600.0, help="per run, s")
+    ap.add_argument("--json", help="write every figure to this file")
+    a = ap.parse_args()
+    if a.child:
+        spec = json.loads(a.child)
+        print(json.dumps(run_child(spec["case"], spec["solver"])))
+        return 0
+
+    def names(s: str) -> list[str]:
+        out = [c for c in s.split(",") if c]
+        bad = [c for c in out if c not in CASES]
+        if bad:
+            raise SystemExit(f"unknown case(s) {bad}; known: {', '.join(CASES)}")
+        return out
+
+    refs = load_refs()
+    print(f"# bench_accuracy  {platform.node()}  {platform.processor() or platform.machine()}"
+          f"  commit {git_commit()}  {time.strftime('%Y-%m-%d %H:%M:%S %Z')}")
+    if a.make_reference or a.check_reference:
+        for case in names(a.make_reference or ""):
+            r = run(case, REFERENCE, a.timeout)
+            print(line(case + " ref", r, None))
+            if r.get("status") == "ok":
+                r["commit"] = git_commit()
+                refs[case] = {**refs.get(case, {}), **r}
+                save_refs(refs)
+        for case in names(a.check_reference or ""):
+            if case not in refs:
+                raise SystemExit(f"{case}: no reference yet (--make-reference {case})")
+            r = run(case, TIGHTER, a.timeout)
+            print(line(case + " tight", r, refs[case]))
+            if r.get("status") == "ok":
+                refs[case]["tighter"] = {"solver": TIGHTER, "force": r["force"],
+                                         "wall": r["wall"], "commit": git_commit()}
+                save_refs(refs)
+        return 0
+
+    results = []
+    for case in names(a.cases):
+        model, length, t_end = CASES[case]
+        ref = refs.get(case)
+        print(f"\n{case}: {model} on {length:g} m of busbar, {t_end:g} s simulated")
+        if ref:
+            gap = ref.get("tighter")
+            print(f"  reference rtol {ref['solver']['rtol']:g} atol {ref['solver']['atol']:g} "
+                  f"(norm '{ref['error_norm']}', commit {ref.get('commit', '?')}, "
+                  f"{ref['wall']:.0f} s): " +
+                  "  ".join(f"{k} {ref['force'][k]:.4f} N" for k in STATS))
+            if gap:
+                print("  its own error bound (vs rtol 1e-9, atol 1e-12): " +
+                      fmt_err({k: ref['force'][k] / gap['force'][k] - 1 for k in STATS}))
+        else:
+            print(f"  no reference stored (--make-reference {case})")
+        for v in a.variants.split(","):
+            r = run(case, VARIANTS[v], a.timeout)
+            r["variant"] = v
+            results.append(r)
+            print(line(v, r, ref), flush=True)
+    if a.json:
+        Path(a.json).write_text(json.dumps({"results": results, "references": refs}, indent=1))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
