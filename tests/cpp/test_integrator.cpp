@@ -1,6 +1,7 @@
 // The IDA+KLU integrator on problems with closed-form answers, and its failure paths.
 #include <cmath>
 #include <cstdio>
+#include <stdexcept>
 #include <string>
 
 #include "check.hpp"
@@ -99,6 +100,83 @@ int main() {
       thrown = std::string(e.what()).find("solver.rtol") != std::string::npos;
     }
     CHECK(thrown, "negative rtol rejected with its name");
+  }
+  {  // error norms and quiet unknowns (issue 14): the SDOF step response at the default
+     // tolerances, alone and next to a chain of n_quiet masses at rest (exactly zero all run,
+     // like a long busbar far from the load). The block and max norms give the same steps
+     // and answer whatever n_quiet; IDA's RMS divides by the count of all unknowns, so its
+     // error near the load grows with it.
+    auto run = [&](const char* norm, int n_quiet, double* err) {
+      Model m;
+      OscillatorParams o;
+      o.masses = {mass};
+      o.stiffness = {k};
+      o.damping = {c};
+      o.static_force = {s};
+      m.add<Oscillator>("sdof", o);
+      if (n_quiet > 0) {
+        OscillatorParams q;
+        q.masses.assign(n_quiet, 1.0);
+        q.stiffness.assign(n_quiet, 1e4);
+        q.damping.assign(n_quiet, 1.0);
+        q.static_force.assign(n_quiet, 0.0);
+        m.add<Oscillator>("quiet", q);
+      }
+      m.finalize();
+      SolverOptions opt;  // default rtol, atol
+      opt.error_norm = norm;
+      opt.t_end = 3.0;
+      opt.output_interval = 0.01;
+      opt.static_equilibrium = false;
+      Result r = Integrator(m, opt).run();
+      CHECK(r.status == "ok", "%s, %d quiet: %s", norm, n_quiet, r.message.c_str());
+      *err = 0;
+      for (size_t i = 0; i < r.t.size(); ++i) {
+        const double t = r.t[i];
+        const double exact = s / k * (1 - std::exp(-zeta * wn * t) *
+                                              (std::cos(wd * t) + zeta / std::sqrt(1 - zeta * zeta) *
+                                                                     std::sin(wd * t)));
+        *err = std::max(*err, std::abs(r.outputs[i * r.output_info.size()] - exact));
+      }
+      return r.stats.steps;
+    };
+    for (const char* norm : {"block", "max"}) {
+      double e0 = 0, e1 = 0;
+      const long s0 = run(norm, 0, &e0), s1 = run(norm, 20000, &e1);
+      CHECK(s0 == s1 && e0 == e1, "%s norm: %ld steps, error %.3g m alone; %ld, %.3g m with "
+            "20000 quiet unknowns", norm, s0, e0, s1, e1);
+      // the default tolerances resolve the response (static deflection 12.5 mm)
+      CHECK(e0 < 1e-3 * s / k, "%s norm: step response error %.3g m", norm, e0);
+      std::printf("%s norm: %ld steps, error %.3g m, alone and with 20000 quiet unknowns\n",
+                  norm, s0, e0);
+    }
+    double r0 = 0, r1 = 0;
+    const long s0 = run("rms", 0, &r0), s1 = run("rms", 20000, &r1);
+    // measured: 51x the error with 20000 quiet unknowns (dilution sqrt(40002 / 2) = 141)
+    CHECK(r1 > 5 * r0 && s1 < s0, "rms norm: %ld steps, error %.3g m alone; %ld, %.3g m "
+          "with 20000 quiet unknowns", s0, r0, s1, r1);
+    std::printf("rms norm: error %.3g m alone (%ld steps), %.3g m with 20000 quiet unknowns "
+                "(%ld steps)\n", r0, s0, r1, s1);
+  }
+  {  // a bad norm name is an error naming the option
+    SolverOptions opt;
+    opt.error_norm = "l2";
+    bool named = false;
+    try {
+      opt.validate();
+    } catch (const std::invalid_argument& e) {
+      named = std::string(e.what()).find("solver.error_norm") != std::string::npos;
+    }
+    CHECK(named, "error_norm = 'l2' rejected, naming solver.error_norm");
+    opt.error_norm = "block";
+    opt.error_norm_block = 0;
+    named = false;
+    try {
+      opt.validate();
+    } catch (const std::invalid_argument& e) {
+      named = std::string(e.what()).find("solver.error_norm_block") != std::string::npos;
+    }
+    CHECK(named, "error_norm_block = 0 rejected, naming the option");
   }
   return pcsim_report("test_integrator");
 }
