@@ -149,7 +149,7 @@ def line(name: str, r: dict, ref: dict | None) -> str:
     st = r["stats"]
     sim = r["t_end"]
     s = (f"  {name:8s} wall {r['wall']:7.1f} s (core {st['wall_total']:6.1f} s, "
-         f"{sim / st['wall_total']:6.2f}x real time)  steps {st['steps']:6.0f}  "
+         f"{sim / st['wall_total']:6.3g}x real time)  steps {st['steps']:6.0f}  "
          f"Newton/step {st['nonlinear_iterations'] / max(st['steps'], 1):.2f}  "
          f"err.test fails {st['error_test_failures']:.0f}")
     if ref:
