@@ -238,6 +238,13 @@ def solver_options(cfg: Any) -> _core.SolverOptions:
     o.max_steps = s["max_steps"]
     o.atol_multiplier = s["atol_multiplier"] or (1e-4 if multibody else 1e-6)  # see the key
     o.max_order = s["max_order"] or (2 if multibody else 5)  # see solver.max_order
+    # A new Jacobian once cj has moved 5 % (IDA: 25 %): the multibody models then converge in
+    # 1.01 Newton iterations per step instead of 1.65-2.07, at the same accuracy; measured on
+    # the car with the rigid-flexible pantograph, 1.5 s, 100 m / 1 km: core time 11.3 -> 8.9 s
+    # and 42.7 -> 30.4 s (benchmarks/README.md). The oscillator's iterations are cheap and its
+    # KLU setups 4x more frequent with it: no gain there.
+    if multibody:
+        o.delta_cj_setup = 0.05
     o.t0 = 0.0
     o.t_end = end_time(Values(v))  # t_end = 0: until the load leaves the busbar
     o.output_interval = v["simulation"]["output_interval"]
