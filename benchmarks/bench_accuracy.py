@@ -191,20 +191,22 @@ def main() -> int:
           f"  commit {git_commit()}  {time.strftime('%Y-%m-%d %H:%M:%S %Z')}")
     if a.make_reference or a.check_reference:
         for case in names(a.make_reference or ""):
+            commit = git_commit()  # of the code the run starts with
             r = run(case, REFERENCE, a.timeout)
             print(line(case + " ref", r, None))
             if r.get("status") == "ok":
-                r["commit"] = git_commit()
+                r["commit"] = commit
                 refs[case] = {**refs.get(case, {}), **r}
                 save_refs(refs)
         for case in names(a.check_reference or ""):
             if case not in refs:
                 raise SystemExit(f"{case}: no reference yet (--make-reference {case})")
+            commit = git_commit()
             r = run(case, TIGHTER, a.timeout)
             print(line(case + " tight", r, refs[case]))
             if r.get("status") == "ok":
-                refs[case]["tighter"] = {"solver": TIGHTER, "force": r["force"],
-                                         "wall": r["wall"], "commit": git_commit()}
+                refs[case] = {**load_refs()[case], "tighter": {
+                    "solver": TIGHTER, "force": r["force"], "wall": r["wall"], "commit": commit}}
                 save_refs(refs)
         return 0
 

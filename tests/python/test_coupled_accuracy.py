@@ -22,7 +22,12 @@ def run(solver):
 def test_automatic_settings_against_a_tight_reference():
     ref = run({"max_order": 5, "rtol": 1e-8, "atol": 1e-10})
     auto = run({})
-    assert abs(auto.std() / ref.std() - 1) < 1e-2, (auto.std(), ref.std())  # 0.65 % measured
+    # measured: 0.32 % and 0.056 N with the default block norm (0.66 %, 0.117 N with 'rms')
+    assert abs(auto.std() / ref.std() - 1) < 1e-2, (auto.std(), ref.std())
     assert np.abs(auto - ref).max() < 0.2  # N, against an SD of about 2 N
-    loose = run({"atol": 1e-8})
+    loose = run({"atol": 1e-8, "error_norm": "rms"})
     assert abs(loose.std() / ref.std() - 1) > 2e-2  # 3 % measured: why it is 1e-9
+    # with the block norm (issue 14) 1e-8 is closer, 1.4 % measured, but still outside the 1 %
+    # that the automatic settings meet
+    loose = run({"atol": 1e-8})
+    assert abs(loose.std() / ref.std() - 1) > 1e-2

@@ -124,8 +124,10 @@ SOLVER = Section(
             "deflections of the order of mm); 1e-9 for the multibody models (load.kind = "
             "'pantograph' or 'vehicle'), whose BDF2 steps are set by the small components "
             "(busbar deflection, penetration, modal coordinates): measured on the car at "
-            "40 km/h against tight references, the contact-force SD is 1.3-3 % low with "
-            "1e-8, 0.2-0.7 % with 1e-9 (1.5x the cost of 1e-8), 0.05-0.2 % with 1e-10 (2.2x) "
+            "40 km/h against tight references with solver.error_norm = 'rms', the "
+            "contact-force SD is 1.3-3 % low with 1e-8, 0.2-0.7 % with 1e-9 (1.5x the cost "
+            "of 1e-8), 0.05-0.2 % with 1e-10 (2.2x); with the block norm (the default) "
+            "1.4 % with 1e-8 and 0.32 % with 1e-9 on the test's case "
             "(tests/python/test_coupled_accuracy.py). "
             "Otherwise at least 1e-30: far below the double-precision resolution of any "
             "deflection, while smaller values make IDA's error weights 1 / atol overflow.")),
