@@ -1,5 +1,5 @@
 // pcsim's replacement N_Vector kernels against SUNDIALS' own serial operations (the second
-// implementation): weighted RMS and max norms with and without a mask, linear combinations of 1..10
+// implementation): weighted RMS, max and block norms with and without a mask, linear combinations of 1..10
 // vectors (10 takes the library fallback), linear sums, scalings, constants and their
 // vector-array forms, with the result aliasing an input as IDA does, on a length that is
 // not a multiple of the unrolling.
@@ -57,6 +57,46 @@ int main() {
       CHECK(!std::isfinite(fast_nvector::wmax_norm(big, w)), "infinity at %ld", long(at));
     }
     N_VDestroy(big), N_VDestroy(xw);
+  }
+  // the block norm: the largest RMS over the blocks of the thread's table, against the
+  // direct sums; without a table (or for another length) the plain RMS
+  {
+    CHECK_CLOSE(fast_nvector::wblock_norm(x, w), N_VWrmsNorm_Serial(x, w), 1e-14,
+                "block norm without a table");
+    const std::vector<sunindextype> ends = {1, 64, 65, 500, n};  // uneven, one of length 1
+    fast_nvector::set_norm_blocks(&ends);
+    double want = 0, want_mask = 0;
+    sunindextype lo = 0;
+    for (sunindextype hi : ends) {
+      double s = 0, sm = 0;
+      for (sunindextype i = lo; i < hi; ++i) {
+        const double a = NV_Ith_S(x, i) * NV_Ith_S(w, i);
+        s += a * a;
+        if (NV_Ith_S(id, i) > 0) sm += a * a;
+      }
+      want = std::max(want, s / (hi - lo)), want_mask = std::max(want_mask, sm / (hi - lo));
+      lo = hi;
+    }
+    CHECK_CLOSE(fast_nvector::wblock_norm(x, w), std::sqrt(want), 1e-14, "block norm");
+    CHECK_CLOSE(fast_nvector::wblock_norm_mask(x, w, id), std::sqrt(want_mask), 1e-14,
+                "masked block norm");
+    // a block at rest does not lower the norm: it is the same with 10x the quiet unknowns
+    N_Vector xl = N_VNew_Serial(10 * n, ctx), wl = N_VNew_Serial(10 * n, ctx);
+    N_VConst_Serial(0.0, xl), N_VConst_Serial(1.0, wl);
+    for (sunindextype i = 0; i < n; ++i)
+      NV_Ith_S(xl, i) = NV_Ith_S(x, i), NV_Ith_S(wl, i) = NV_Ith_S(w, i);
+    std::vector<sunindextype> ends_l = ends;
+    for (sunindextype e = 2 * n; e <= 10 * n; e += n) ends_l.push_back(e);
+    fast_nvector::set_norm_blocks(&ends_l);
+    CHECK_CLOSE(fast_nvector::wblock_norm(xl, wl), std::sqrt(want), 1e-14,
+                "block norm with quiet blocks added");
+    N_Vector big = N_VClone(x);
+    N_VScale_Serial(1.0, x, big);
+    NV_Ith_S(big, 70) = NAN;
+    fast_nvector::set_norm_blocks(&ends);
+    CHECK(std::isnan(fast_nvector::wblock_norm(big, w)), "NaN propagates through the blocks");
+    fast_nvector::set_norm_blocks(nullptr);
+    N_VDestroy(big), N_VDestroy(xl), N_VDestroy(wl);
   }
   N_VConst(0.0, id);
   CHECK(fast_nvector::wrms_norm_mask(x, w, id) == 0.0, "all masked out");
