@@ -87,8 +87,9 @@ double block_norm(N_Vector x, N_Vector w, N_Vector id) {
   const sunindextype n = NV_LENGTH_S(x);
   const std::vector<sunindextype>* b = t_blocks;
   if (!b || b->empty() || b->back() != n)  // no table for this length: one block
-    return std::sqrt(wsqr_sum<Masked>(NV_DATA_S(x), NV_DATA_S(w), Masked ? NV_DATA_S(id) : nullptr, n) /
-                     static_cast<double>(n));
+    return std::sqrt(
+        wsqr_sum<Masked>(NV_DATA_S(x), NV_DATA_S(w), Masked ? NV_DATA_S(id) : nullptr, n) /
+        static_cast<double>(n));
   const double *xd = NV_DATA_S(x), *wd = NV_DATA_S(w), *idd = Masked ? NV_DATA_S(id) : nullptr;
   double m = 0, bad = 0;
   sunindextype lo = 0;
@@ -103,7 +104,11 @@ double block_norm(N_Vector x, N_Vector w, N_Vector id) {
 }
 }  // namespace
 
-void set_norm_blocks(const std::vector<sunindextype>* ends) { t_blocks = ends; }
+const std::vector<sunindextype>* set_norm_blocks(const std::vector<sunindextype>* ends) {
+  const std::vector<sunindextype>* previous = t_blocks;
+  t_blocks = ends;
+  return previous;
+}
 double wblock_norm(N_Vector x, N_Vector w) { return block_norm<false>(x, w, nullptr); }
 double wblock_norm_mask(N_Vector x, N_Vector w, N_Vector id) {
   return block_norm<true>(x, w, id);

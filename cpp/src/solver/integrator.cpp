@@ -564,15 +564,18 @@ Result Integrator::run(const ProgressFn& progress) {
       while (lo < end) {
         Index hi = lo + 1;
         while (hi < end && kinds[hi] == kinds[lo]) ++hi;
-        const Index len = hi - lo, pieces = (len + opt_.error_norm_block - 1) / opt_.error_norm_block;
+        const Index len = hi - lo;
+        const Index pieces = (len + opt_.error_norm_block - 1) / opt_.error_norm_block;
         for (Index p = 1; p <= pieces; ++p) block_ends.push_back(lo + len * p / pieces);
         lo = hi;
       }
     }
   }
-  struct BlockGuard {
-    explicit BlockGuard(const std::vector<sunindextype>* b) { fast_nvector::set_norm_blocks(b); }
-    ~BlockGuard() { fast_nvector::set_norm_blocks(nullptr); }
+  struct BlockGuard {  // this run's table while it runs, then the caller's again
+    explicit BlockGuard(const std::vector<sunindextype>* b)
+        : previous(fast_nvector::set_norm_blocks(b)) {}
+    ~BlockGuard() { fast_nvector::set_norm_blocks(previous); }
+    const std::vector<sunindextype>* previous;
   } block_guard(&block_ends);
   Sundials s;
   try {

@@ -16,8 +16,8 @@ namespace pcsim {
 // convergence test, step and order selection all call the vector's weighted norm).
 // kRms: SUNDIALS' weighted RMS, sqrt(sum (x_i w_i)^2 / n). kMax: max_i |x_i w_i|, so that
 // every unknown's estimate stays within its own tolerance 1 / w_i whatever the number of
-// other unknowns (see SolverOptions::error_norm).
-// kBlock: the largest RMS over blocks of unknowns (set_norm_blocks).
+// other unknowns. kBlock: the largest RMS over blocks of unknowns (set_norm_blocks).
+// See SolverOptions::error_norm.
 enum class ErrorNorm { kRms, kMax, kBlock };
 
 // Installs the kernels on v's operation table; clones made afterwards (IDA's work vectors)
@@ -28,12 +28,13 @@ namespace fast_nvector {
 double wrms_norm(N_Vector x, N_Vector w);
 double wrms_norm_mask(N_Vector x, N_Vector w, N_Vector id);
 double wmax_norm(N_Vector x, N_Vector w);
+double wmax_norm_mask(N_Vector x, N_Vector w, N_Vector id);
 // Block ends (increasing, the last = the vector length) of the block norm on this thread;
 // nullptr or another length: one block (the plain RMS). The caller keeps the table alive.
-void set_norm_blocks(const std::vector<sunindextype>* ends);
+// Returns the previous table (to restore it: runs may nest on one thread).
+const std::vector<sunindextype>* set_norm_blocks(const std::vector<sunindextype>* ends);
 double wblock_norm(N_Vector x, N_Vector w);
 double wblock_norm_mask(N_Vector x, N_Vector w, N_Vector id);
-double wmax_norm_mask(N_Vector x, N_Vector w, N_Vector id);
 int linear_combination(int nvec, double* c, N_Vector* X, N_Vector z);
 void linear_sum(double a, N_Vector x, double b, N_Vector y, N_Vector z);
 void scale(double c, N_Vector x, N_Vector z);
