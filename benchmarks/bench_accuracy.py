@@ -196,6 +196,7 @@ def main() -> int:
             print(line(case + " ref", r, None))
             if r.get("status") == "ok":
                 r["commit"] = commit
+                refs = load_refs()  # as stored now: another run may have added to it
                 refs[case] = {**refs.get(case, {}), **r}
                 save_refs(refs)
         for case in names(a.check_reference or ""):
@@ -205,7 +206,8 @@ def main() -> int:
             r = run(case, TIGHTER, a.timeout)
             print(line(case + " tight", r, refs[case]))
             if r.get("status") == "ok":
-                refs[case] = {**load_refs()[case], "tighter": {
+                refs = load_refs()
+                refs[case] = {**refs[case], "tighter": {
                     "solver": TIGHTER, "force": r["force"], "wall": r["wall"], "commit": commit}}
                 save_refs(refs)
         return 0
