@@ -63,6 +63,10 @@ CASES = {
     "oscillator-10000": ("oscillator", 10000.0, 3.0),
     "car-100": ("car", 100.0, 1.5),
     "car-1000": ("car", 1000.0, 1.5),
+    # full crossings in the 14-span busbar window (busbar.window_spans; its cost per simulated
+    # second does not depend on the length): issue 14's wall time per km from 1 to 10 km
+    "window-1000": ("oscillator", 1000.0, 0.0, 14),
+    "window-10000": ("oscillator", 10000.0, 0.0, 14),
 }
 REFERENCE = {"rtol": 1e-8, "atol": 1e-11}
 TIGHTER = {"rtol": 1e-9, "atol": 1e-12}
@@ -72,10 +76,11 @@ VARIANTS = {"default": {}, "rms": {"error_norm": "rms"}}
 def make_config(case: str, solver: dict):
     from pcsim.config import load_config
 
-    model, length, t_end = CASES[case]
+    model, length, t_end, window = (CASES[case] + (0,))[:4]
     base = load_config(str(CONFIG))
     over = {"busbar.n_spans": int(round(length / base["busbar.span_length"])),
-            "busbar.probes": [], "simulation.t_end": t_end, "load.speed_kmh": 80.0}
+            "busbar.probes": [], "simulation.t_end": t_end, "load.speed_kmh": 80.0,
+            "busbar.window_spans": window}
     if model == "car":
         over.update({"load.kind": "vehicle", "pantograph.model": "rigid-flexible",
                      "track.seed": 1})
@@ -149,6 +154,7 @@ def line(name: str, r: dict, ref: dict | None) -> str:
     st = r["stats"]
     sim = r["t_end"]
     s = (f"  {name:8s} wall {r['wall']:7.1f} s (core {st['wall_total']:6.1f} s, "
+         f"{1e3 * st['wall_total'] / sim:.3g} ms per simulated s, "
          f"{sim / st['wall_total']:6.3g}x real time)  steps {st['steps']:6.0f}  "
          f"Newton/step {st['nonlinear_iterations'] / max(st['steps'], 1):.2f}  "
          f"err.test fails {st['error_test_failures']:.0f}")
@@ -214,9 +220,11 @@ def main() -> int:
 
     results = []
     for case in names(a.cases):
-        model, length, t_end = CASES[case]
+        model, length, t_end = CASES[case][:3]
         ref = refs.get(case)
-        print(f"\n{case}: {model} on {length:g} m of busbar, {t_end:g} s simulated")
+        span = f"{t_end:g} s simulated" if t_end > 0 else "full crossing"
+        win = f" ({CASES[case][3]}-span window)" if len(CASES[case]) > 3 else ""
+        print(f"\n{case}: {model} on {length:g} m of busbar{win}, {span}")
         if ref:
             gap = ref.get("tighter")
             print(f"  reference rtol {ref['solver']['rtol']:g} atol {ref['solver']['atol']:g} "

@@ -171,8 +171,9 @@ def main() -> int:
     results = []
     print(f"# bench_newmark  commit {acc.git_commit()}  {time.strftime('%Y-%m-%d %H:%M:%S %Z')}")
     for case in a.cases.split(","):
-        if acc.CASES[case][0] != "oscillator":
-            raise SystemExit(f"{case}: the Newmark competitor models the oscillator only")
+        if acc.CASES[case][0] != "oscillator" or len(acc.CASES[case]) > 3:
+            raise SystemExit(f"{case}: the Newmark competitor models the oscillator on the "
+                             "whole busbar only")
         ref = refs.get(case)
         if not ref:
             raise SystemExit(f"{case}: no reference (bench_accuracy.py --make-reference {case})")
