@@ -124,8 +124,10 @@ SOLVER = Section(
             "deflections of the order of mm); 1e-9 for the multibody models (load.kind = "
             "'pantograph' or 'vehicle'), whose BDF2 steps are set by the small components "
             "(busbar deflection, penetration, modal coordinates): measured on the car at "
-            "40 km/h against tight references, the contact-force SD is 1.3-3 % low with "
-            "1e-8, 0.2-0.7 % with 1e-9 (1.5x the cost of 1e-8), 0.05-0.2 % with 1e-10 (2.2x) "
+            "40 km/h against tight references with solver.error_norm = 'rms', the "
+            "contact-force SD is 1.3-3 % low with 1e-8, 0.2-0.7 % with 1e-9 (1.5x the cost "
+            "of 1e-8), 0.05-0.2 % with 1e-10 (2.2x); with the block norm (the default) "
+            "1.4 % with 1e-8 and 0.32 % with 1e-9 on the test's case "
             "(tests/python/test_coupled_accuracy.py). "
             "Otherwise at least 1e-30: far below the double-precision resolution of any "
             "deflection, while smaller values make IDA's error weights 1 / atol overflow.")),
@@ -136,6 +138,17 @@ SOLVER = Section(
             "whose index-2 iteration matrices have condition numbers of 1e17-1e20: with 1e-6 a "
             "stiffened rigid-flexible pantograph failed Newton at t = 0 (measured), 1e-4 runs "
             "every case.")),
+        Param("error_norm", str, "-", default="block", choices=("block", "max", "rms"), doc=(
+            "Norm of IDA's error and Newton tests over the weighted errors "
+            "e_i / (rtol |y_i| + atol_i). 'rms': IDA's own root mean square over all "
+            "unknowns; on a long busbar, nearly all of them at rest far from the contact, the "
+            "error it allows near the contact grows like the square root of the length. "
+            "'max': the largest, every unknown within its own tolerance. 'block' (default): "
+            "the largest RMS over blocks of at most 64 unknowns of one kind and component "
+            "(32 busbar nodes): independent of the length like 'max', each unknown within 8x "
+            "its tolerance, and far fewer error-test failures than 'max' where the contact "
+            "crosses element boundaries. Measured (benchmarks/bench_accuracy.py, "
+            "benchmarks/README.md).")),
         Param("max_step", float, "s", default=0.0, ge=0.0, doc=(
             "Largest internal step; 0 = unlimited (IDA's default).")),
         Param("initial_step", float, "s", default=0.0, ge=0.0, doc=(
