@@ -414,3 +414,27 @@ def test_flexible_girder_model_jacobian_against_finite_differences():
     scale = np.maximum(np.abs(fd).max(axis=1, keepdims=True), 1.0)
     err = np.abs(J - fd) / scale
     assert err.max() < 1e-5, np.unravel_index(np.argmax(err), err.shape)
+
+
+def test_rough_surfaces_run_one_path_on_the_full_run_s_realisation():
+    """track.rough_surfaces = ['running']: the running surface's profiles are exactly those of
+    the full run (same seed), the guiding and stabilizing faces carry only the deterministic
+    bow; bad entries name the key."""
+    from pcsim.config import ConfigError
+
+    ov = {"track.span_lateral": 0.001}
+    full = M.vehicle_track(load_config(CQ3).with_overrides(ov).to_dict())
+    one = M.vehicle_track(load_config(CQ3).with_overrides(
+        {**ov, "track.rough_surfaces": ["running"]}).to_dict())
+    for key, p in full.items():
+        q = one[key]
+        if key[0] == "running":
+            np.testing.assert_array_equal(q.values, p.values)
+        else:
+            from pcsim.irregularity import span_deflection
+            np.testing.assert_allclose(q.values, span_deflection(q.x, 0.001, spacing=22.0),
+                                       rtol=0, atol=1e-15)
+            assert np.std(p.values - q.values) > 1e-5  # the full run's face was rough
+    for bad in (["roof"], ["running", "running"]):
+        with pytest.raises(ConfigError, match=r"track\.rough_surfaces"):
+            load_config(CQ3).with_overrides({"track.rough_surfaces": bad})

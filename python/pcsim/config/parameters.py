@@ -641,7 +641,13 @@ VEHICLE = Section(
 # [track]
 
 def _check_track(v: Values) -> Errors:
-    """The generated band must be non-empty and resolved by the sampling step."""
+    """The generated band must be non-empty and resolved by the sampling step; the rough
+    surfaces are surfaces, each named once."""
+    rough = list(v["track.rough_surfaces"])
+    bad = [s for s in rough if s not in ("running", "guiding", "stabilizing")]
+    if bad or len(set(rough)) != len(rough):
+        yield ("track.rough_surfaces", f"each of 'running', 'guiding', 'stabilizing' at most "
+                                       f"once, got {rough!r}")
     lo, hi, dx = v["track.n_min"], v["track.n_max"], v["track.dx"]
     if lo >= hi:
         yield ("track.n_min", f"must be below track.n_max ({hi:g} cycles/m), got {lo:g}")
@@ -680,7 +686,8 @@ TRACK = Section(
         _f("scale", "-", 1.0, "Factor on every random profile (0 switches the random "
            "irregularity off).", ge=0.0),
         Param("rough_surfaces", list, "-", default=["running", "guiding", "stabilizing"],
-              choices=("running", "guiding", "stabilizing"), max_len=3, doc=(
+              item=str, max_len=3, pattern=r"running|guiding|stabilizing",
+              pattern_text="be running, guiding or stabilizing", doc=(
             "Surfaces that carry the random roughness (the others are smooth; each surface's "
             "realisation is the same whichever others are on, so one path can be run alone "
             "for source attribution: study.attribution_paths). Default: all three.")),
