@@ -39,8 +39,12 @@ ctest: build
 install: deps
 	$(PY) -m pip install -q --no-build-isolation .
 
+# One BLAS thread: the tests' matrices are small (the reference models' 100 x 100 solves), where
+# OpenBLAS's threads only contend with the test's own work on a 2-core machine (measured 2.5x
+# slower on the car-on-girders reference).
+TEST_ENV = OPENBLAS_NUM_THREADS=1 OMP_NUM_THREADS=1
 pytest: install build
-	PCSIM_BUILD_DIR=$(abspath $(BUILD)) $(PY) -m pytest -q -m "not slow" tests/python
+	$(TEST_ENV) PCSIM_BUILD_DIR=$(abspath $(BUILD)) $(PY) -m pytest -q -m "not slow" tests/python
 
 test: ctest pytest
 
@@ -55,7 +59,7 @@ test: ctest pytest
 # No suppressions are needed. Any ASan or UBSan report aborts the process: a failed test.
 SAN_BUILD ?= build-asan
 SAN_COMMON = strict_string_checks=1:detect_stack_use_after_return=1:check_initialization_order=1
-SAN_ENV = UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1 PCSIM_SANITIZE=1
+SAN_ENV = UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1 PCSIM_SANITIZE=1 $(TEST_ENV)
 test-sanitize: deps
 	cmake -S . -B $(SAN_BUILD) -DCMAKE_BUILD_TYPE=RelWithDebInfo -DPCSIM_SANITIZE=ON \
 	  -DPCSIM_PYTHON=ON -DPython_EXECUTABLE=$$($(PY) -c "import sys; print(sys.executable)") >/dev/null
