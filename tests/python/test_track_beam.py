@@ -438,3 +438,34 @@ def test_rough_surfaces_run_one_path_on_the_full_run_s_realisation():
     for bad in (["roof"], ["running", "running"]):
         with pytest.raises(ConfigError, match=r"track\.rough_surfaces"):
             load_config(CQ3).with_overrides({"track.rough_surfaces": bad})
+
+
+def test_girder_under_a_moving_sprung_mass_against_modal_superposition():
+    """A quarter car (11 t on a 1.2 MN/m spring over a 500 kg wheel) crossing the config's
+    girder (stiff bearings, its Rayleigh damping) at 80 km/h: midspan deflection and the
+    sprung mass's displacement against the modal-superposition solution of
+    reference/sprung_mass.py (20 exact modes, the same Rayleigh damping). Measured 1.9e-5 and
+    1.1e-5 of their peaks (3.3 and 4.5 mm); bound 1e-3."""
+    from fe_cases import contact_params, oscillator_params, options, run
+    from reference import sprung_mass
+
+    v = _girder_config(**{"track_beam.bearing_stiffness_vertical": 1e14}).to_dict()
+    p = M.girder_params(v, 0, "z")
+    pr = M.girder_properties(v)["z"]
+    L, c, g = v["track"]["beam_span"], 80 / 3.6, 9.81
+    M1, M2, k1, K_C = 11000.0, 500.0, 1.2e6, 1e10
+    model = _core.Model()
+    beam = model.add_busbar("girder", p)
+    osc = model.add_oscillator("car", oscillator_params([M1, M2], [0.0, k1], [0.0, 0.0],
+                                                        [M1 * g, M2 * g], c))
+    model.add_contact("contact", beam, osc, contact_params(K_C))
+    T = L / c
+    res, fe = run(model, options(T, T / 2000, rtol=1e-8, atol=1e-11))
+    ref = sprung_mass.simulate(res.t, L, pr["EI"], pr["mass_per_length"], M1, M2, k1, 0.0, K_C,
+                               0.0, M1 * g, M2 * g, c, n_modes=20,
+                               rayleigh=(pr["rayleigh_alpha"], pr["rayleigh_beta"]))
+    w, wr = fe["girder_deflection_0"], ref.midspan
+    assert np.abs(wr).max() > 1e-3
+    assert np.abs(w - wr).max() < 1e-3 * np.abs(wr).max()
+    y1, y1r = fe["car_y0"] - fe["car_y0"][0], ref.y1 - ref.y1[0]
+    assert np.abs(y1 - y1r).max() < 1e-3 * np.abs(y1r).max()
