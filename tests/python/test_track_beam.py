@@ -249,7 +249,8 @@ def test_girder_bending_frequencies(plane):
 def test_girder_under_a_moving_force_against_fryba():
     """A 100 kN force crossing one girder at 80 km/h (the config's girder, stiff bearings,
     its Rayleigh damping): midspan deflection against Fryba's modal closed form with the
-    same modal damping ratios, during the passage and 0.5 s after, within 1 % of its peak."""
+    same modal damping ratios, during the passage and 0.5 s after: measured 6.3e-6 of its
+    peak (2.9 mm); bound 1e-4."""
     from reference import fryba
 
     v = _girder_config(**{"track_beam.bearing_stiffness_vertical": 1e14}).to_dict()
@@ -275,7 +276,7 @@ def test_girder_under_a_moving_force_against_fryba():
                                    zeta=zeta)
     peak = np.max(np.abs(ref))
     assert peak > 0.5 * fryba.static_midspan_deflection(L, pr["EI"], F)
-    assert np.max(np.abs(w - ref)) < 0.01 * peak
+    assert np.max(np.abs(w - ref)) < 1e-4 * peak
 
 
 @pytest.mark.parametrize("overrides, key", [
