@@ -4,36 +4,36 @@ and ``pcsim sweep-plot DIR --x PARAM --y METRIC``.
 
 Exit codes of ``run``: 0 ok, 1 simulation failed (output files are still
 written), 2 invalid configuration or usage (also a configuration whose memory
-estimate exceeds ``limits.max_memory_gb``, refused before anything is written,
-and one the C++ core refuses), 130 interrupted (Ctrl-C).
+estimate exceeds ``limits.max_memory_gb``, an ``--out`` that holds results or cannot
+be written, all refused before anything is written, and one the C++ core refuses),
+130 interrupted (Ctrl-C).  Only this module maps run records to exit codes; the work
+is done by :mod:`pcsim.run` (one case) and :mod:`pcsim.cases` (many).
 """
 
 from __future__ import annotations
 
 import argparse
+import contextlib
 import math
 import os
+import signal
 import sys
+import threading
 import time
-import traceback
 from typing import Any, TextIO
 
 from pcsim.config import Config, ConfigError, load_config, parse_override
-from pcsim.io import STATUSES, write_results, write_summary
+from pcsim.config.advice import config_warnings
 from pcsim.errors import config_error_from_core
-from pcsim.metrics import contact_force_statistics
-from pcsim.resources import check_resources, estimate_memory
+from pcsim.io.outdir import OutputDirError, claim_output, prepare_output_dir
+from pcsim.resources import check_resources
+from pcsim.run import RESULTS_NAME, SUMMARY_NAME, run_to_directory
 
-__all__ = ["ProgressBar", "main", "run_to_directory"]
+__all__ = ["ProgressBar", "main"]
 
 EXIT_OK, EXIT_FAILED, EXIT_USAGE, EXIT_INTERRUPTED = 0, 1, 2, 130
-_EXIT_CODES = {"ok": EXIT_OK, "failed": EXIT_FAILED, "interrupted": EXIT_INTERRUPTED}
-
-RESULTS_NAME = "results.nc"
-SUMMARY_NAME = "summary.json"
-# Share of the simulated time left out of the summary's contact-force
-# statistics: the start-up transient (load entering, pantograph settling).
-SKIP_FRACTION = 0.1
+_EXIT_CODES = {"ok": EXIT_OK, "failed": EXIT_FAILED, "interrupted": EXIT_INTERRUPTED,
+               "invalid": EXIT_USAGE}
 
 
 def _version() -> str:
@@ -113,19 +113,60 @@ def _report_config_error(exc: ConfigError) -> None:
         print(f"  {line}", file=sys.stderr)
 
 
-def _contact_statistics(t: Any, signals: dict) -> tuple[dict | None, str | None]:
-    """Contact-force statistics for the summary, or (None, reason)."""
-    if "contact_force" not in signals:
-        return None, None
+def _print_warnings(warnings: list[tuple[str, str]], what: str = "") -> None:
+    for key, message in warnings:
+        print(f"pcsim: warning{what}: {key}: {message}", file=sys.stderr)
+
+
+def _case_warnings(configs: list[Config]) -> list[tuple[str, str]]:
+    """The distinct warnings of many case configurations, each with its count."""
+    seen: dict[tuple[str, str], int] = {}
+    for cfg in configs:
+        for w in config_warnings(cfg):
+            seen[w] = seen.get(w, 0) + 1
+    return [(k, f"{m} ({n} of {len(configs)} cases)" if len(configs) > 1 else m)
+            for (k, m), n in seen.items()]
+
+
+def _prepare_out(out: str, kind: str, overwrite: bool) -> str | None:
+    """The checked output directory, or None after printing why it cannot be used."""
     try:
-        t0, t1 = float(t[0]), float(t[-1])
-        stats = contact_force_statistics(t, signals["contact_force"],
-                                         window=(t0 + SKIP_FRACTION * (t1 - t0), t1))
-    except (ValueError, IndexError) as exc:
-        return None, str(exc)
-    stats["note"] = (f"unfiltered; first {SKIP_FRACTION:.0%} of the simulated time "
-                     "skipped (start-up transient); contact lost where force <= 0 N")
-    return stats, None
+        if kind == "run":
+            claim_output(out, kind, None, overwrite)
+        return prepare_output_dir(out)
+    except OutputDirError as exc:
+        print(f"pcsim: {exc}", file=sys.stderr)
+        return None
+
+
+def _check_scheduler(address: str | None) -> bool:
+    if address is None:
+        return True
+    from pcsim.cases import check_scheduler_address
+
+    why = check_scheduler_address(address)
+    if why:
+        print(f"pcsim: --scheduler: {why}", file=sys.stderr)
+        return False
+    try:
+        import distributed  # noqa: F401
+    except ImportError:
+        print("pcsim: --scheduler needs Dask distributed: "
+              "pip install 'dask[distributed]' (or pcsim[sweep])", file=sys.stderr)
+        return False
+    return True
+
+
+@contextlib.contextmanager
+def _no_second_interrupt():
+    """After the first Ctrl-C, further ones are ignored while the command winds up."""
+    main = threading.current_thread() is threading.main_thread()
+    old = signal.signal(signal.SIGINT, signal.SIG_IGN) if main else None
+    try:
+        yield
+    finally:
+        if main:
+            signal.signal(signal.SIGINT, old)
 
 
 def _load_or_report(args: argparse.Namespace, limits: str | None = None) -> Config | None:
@@ -185,127 +226,42 @@ def _cmd_run(args: argparse.Namespace) -> int:
     cfg = _load_or_report(args, limits="run")  # refused before anything is written
     if cfg is None:
         return EXIT_USAGE
-    try:
-        os.makedirs(args.out, exist_ok=True)
-    except OSError as exc:
-        print(f"pcsim: cannot create output directory {args.out!r}: {exc}", file=sys.stderr)
+    out = _prepare_out(args.out, "run", args.overwrite)
+    if out is None:
         return EXIT_USAGE
-
+    _print_warnings(config_warnings(cfg))
     bar = ProgressBar(enabled=not args.quiet and (args.progress or sys.stderr.isatty()))
-    return run_to_directory(cfg, args.out, config_path=args.config, overrides=args.set,
-                            bar=bar, quiet=args.quiet)
-
-
-def run_to_directory(cfg: Config, out: str, *, config_path: str,
-                     overrides: Any = (), bar: Any = None, quiet: bool = True) -> int:
-    """Run ``cfg`` and write ``out/results.nc`` and ``out/summary.json`` (the directory
-    must exist); returns the exit code of ``pcsim run``.  ``bar`` is a :class:`ProgressBar`
-    or anything with ``update(t, fraction)`` and ``close()``; ``overrides`` (key, value)
-    pairs are recorded in the summary.  Used by ``pcsim run`` and by each case of
-    ``pcsim study``."""
-    if bar is None:
-        bar = ProgressBar(enabled=False)
-    summary: dict[str, Any] = {
-        "status": "failed",
-        "message": "",
-        "pcsim_version": _version(),
-        "config_path": os.path.abspath(config_path),
-        "overrides": dict(overrides),
-        "wall_time_s": None,
-        "results_file": None,
-        "contact_force": None,
-        "solver_stats": {},
-    }
-    summary_path = os.path.join(out, SUMMARY_NAME)
-
     try:
-        # Lazy: the compiled core is only needed (and only loaded) to run.
-        from pcsim.model import simulate
-    except ImportError as exc:
-        summary["message"] = f"simulation core not available: {exc}"
-        print(f"pcsim: {summary['message']}", file=sys.stderr)
-        write_summary(summary_path, summary)
-        return EXIT_FAILED
-
-    started = time.perf_counter()
-    try:
-        res = simulate(cfg, progress=bar.update)
-    except KeyboardInterrupt:
+        rec = run_to_directory(cfg, out, config_path=args.config, overrides=args.set,
+                               progress=bar.update)
+    except KeyboardInterrupt:  # between the solve and the files: they say 'running'
         bar.close()
-        summary.update(status="interrupted", wall_time_s=time.perf_counter() - started,
-                       message="interrupted before the core returned any results")
-        print(f"pcsim: {summary['message']}", file=sys.stderr)
-        write_summary(summary_path, summary)
+        print("pcsim: interrupted", file=sys.stderr)
         return EXIT_INTERRUPTED
-    except ValueError as exc:  # the core refused the configuration (std::invalid_argument)
-        bar.close()
-        err = config_error_from_core(exc, cfg.source)
-        _report_config_error(err)
-        summary.update(wall_time_s=time.perf_counter() - started,
-                       message=f"invalid configuration: {err}")
-        write_summary(summary_path, summary)
-        return EXIT_USAGE
-    except MemoryError:
-        bar.close()
-        summary.update(wall_time_s=time.perf_counter() - started,
-                       message=(f"out of memory (estimated need {estimate_memory(cfg).describe()}); "
-                                "use fewer busbar elements or output samples, or a lower "
-                                "limits.max_memory_gb to refuse such runs up front"))
-        print(f"pcsim: {summary['message']}", file=sys.stderr)
-        write_summary(summary_path, summary)
-        return EXIT_FAILED
-    except Exception as exc:  # a bug or unexpected failure in the core
-        bar.close()
-        traceback.print_exc()
-        summary.update(wall_time_s=time.perf_counter() - started,
-                       message=f"simulate() raised {type(exc).__name__}: {exc}")
-        write_summary(summary_path, summary)
-        return EXIT_FAILED
     bar.close()
+    if rec.traceback:
+        sys.stderr.write(rec.traceback)
+    if rec.config_error is not None:
+        _report_config_error(rec.config_error)
+    elif rec.status != "ok":
+        print(f"pcsim: simulation {rec.status}: {rec.message}", file=sys.stderr)
+    elif not args.quiet:
+        print(f"pcsim: ok in {rec.summary['wall_time_s']:.1f} s; wrote {rec.results_path} "
+              f"and {rec.summary_path}", file=sys.stderr)
+    if "results_error" in rec.summary:
+        print(f"pcsim: {rec.summary['results_error']}", file=sys.stderr)
+    return _EXIT_CODES[rec.status]
 
-    status, message = res.status, str(res.message)
-    if status not in STATUSES:
-        status, message = "failed", f"core returned unknown status {status!r}: {message}"
-    summary.update(status=status, message=message, wall_time_s=res.wall_time,
-                   solver_stats=dict(res.stats), n_output_samples=len(res.time))
-    events = getattr(res, "events", None)
-    if events:
-        summary["events"] = [list(e) for e in events]
-    stats, reason = _contact_statistics(res.time, res.signals)
-    summary["contact_force"] = stats
-    if reason:
-        summary["contact_force_error"] = reason
 
-    code = _EXIT_CODES[status]
-    results_path = os.path.join(out, RESULTS_NAME)
-    signals, units = dict(res.signals), dict(res.units)
-    long_names = dict(getattr(res, "descriptions", None) or {})
-    states = getattr(res, "states", None)
-    if states is not None:  # present when output.state = true
-        signals["state"], units["state"] = states, "SI (per state component)"
-        long_names["state"] = "full state vector"
-    try:
-        write_results(results_path, res.time, signals, units, long_names=long_names, attrs={
-            "status": status,
-            "message": message,
-            "config": cfg.to_toml(),
-            "config_path": summary["config_path"],
-            "pcsim_version": summary["pcsim_version"],
-            "wall_time_s": float(res.wall_time),
-        })
-        summary["results_file"] = RESULTS_NAME
-    except (ValueError, OSError) as exc:
-        summary["results_error"] = str(exc)
-        print(f"pcsim: could not write {results_path}: {exc}", file=sys.stderr)
-        code = code or EXIT_FAILED
-    write_summary(summary_path, summary)
+def _interrupted(what: str) -> int:
+    print(f"pcsim: {what} interrupted; finished cases are kept, the same command runs the "
+          "rest", file=sys.stderr)
+    return EXIT_INTERRUPTED
 
-    if status != "ok":
-        print(f"pcsim: simulation {status}: {message}", file=sys.stderr)
-    elif not quiet:
-        print(f"pcsim: ok in {res.wall_time:.1f} s; wrote {results_path} and {summary_path}",
-              file=sys.stderr)
-    return code
+
+def _list_ids(what: str, ids: list[str], where: str) -> None:
+    shown = ", ".join(ids[:10]) + (f" and {len(ids) - 10} more" if len(ids) > 10 else "")
+    print(f"pcsim: {what} case(s): {shown} (see {where})", file=sys.stderr)
 
 
 def _cmd_study(args: argparse.Namespace) -> int:
@@ -318,37 +274,53 @@ def _cmd_study(args: argparse.Namespace) -> int:
         _report_config_error(exc)
         return EXIT_USAGE
     try:
-        study.select(args.speed, args.model, args.seed)
+        selected = study.select(args.speed, args.model, args.seed)
     except ValueError as exc:
         print(f"pcsim: {exc}", file=sys.stderr)
         return EXIT_USAGE
     if args.workers is not None and args.workers < 1:
         print(f"pcsim: --workers: must be >= 1, got {args.workers}", file=sys.stderr)
         return EXIT_USAGE
-    try:
-        os.makedirs(args.out, exist_ok=True)
-    except OSError as exc:
-        print(f"pcsim: cannot create output directory {args.out!r}: {exc}", file=sys.stderr)
+    if not _check_scheduler(args.scheduler):
         return EXIT_USAGE
+    out = _prepare_out(args.out, "study", args.overwrite)
+    if out is None:
+        return EXIT_USAGE
+    if not args.report_only:
+        _print_warnings(_case_warnings([c.config for c in selected]))
     bar = ProgressBar(enabled=not args.quiet and (args.progress or sys.stderr.isatty()))
     try:
-        out = run_study(study, args.out, speeds=args.speed, models=args.model,
-                        seeds=args.seed, workers=args.workers, run=not args.report_only,
+        res = run_study(study, out, speeds=args.speed, models=args.model, seeds=args.seed,
+                        workers=args.workers, scheduler=args.scheduler,
+                        run=not args.report_only, overwrite=args.overwrite,
                         progress=lambda frac, text: bar.update(0.0, frac, text))
     except KeyboardInterrupt:
+        with _no_second_interrupt():
+            bar.close()
+            return _interrupted("study")
+    except OutputDirError as exc:
         bar.close()
-        print("pcsim: study interrupted", file=sys.stderr)
-        return EXIT_INTERRUPTED
+        print(f"pcsim: {exc}", file=sys.stderr)
+        return EXIT_USAGE
+    except OSError as exc:  # e.g. the scheduler cannot be reached
+        bar.close()
+        print(f"pcsim: {exc}", file=sys.stderr)
+        return EXIT_FAILED
     bar.close()
     if not args.quiet:
-        print(format_table(out["summary"]))
-        print(f"\npcsim: {out['n_run']} case(s) run in {out['wall_s']:.1f} s; wrote "
-              f"{os.path.join(args.out, 'summary.csv')} and report.md", file=sys.stderr)
-    if out["failed"]:
-        print(f"pcsim: failed case(s): {', '.join(out['failed'])} (see cases.csv)",
-              file=sys.stderr)
-        return EXIT_FAILED
-    return EXIT_OK
+        print(format_table(res["summary"]))
+        print(f"\npcsim: {len(selected) if not args.report_only else 0} case(s) selected, "
+              f"{res['n_done_before']} already done, {res['n_run']} run in "
+              f"{res['wall_s']:.1f} s; wrote {os.path.join(args.out, 'summary.csv')} and "
+              "report.md", file=sys.stderr)
+    code = EXIT_OK
+    cases_csv = os.path.join(args.out, "cases.csv")
+    for what, ids in (("failed", res["failed"]), ("not finished", res["missing"]),
+                      ("busy (run elsewhere)", res["busy"])):
+        if ids:
+            _list_ids(what, ids, cases_csv)
+            code = EXIT_FAILED
+    return code
 
 
 def _cmd_sweep(args: argparse.Namespace) -> int:
@@ -362,27 +334,25 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
     if args.workers is not None and args.workers < 1:
         print(f"pcsim: --workers: must be >= 1, got {args.workers}", file=sys.stderr)
         return EXIT_USAGE
-    if args.scheduler is not None:
-        try:
-            import distributed  # noqa: F401
-        except ImportError:
-            print("pcsim: --scheduler needs Dask distributed: "
-                  "pip install 'dask[distributed]' (or pcsim[sweep])", file=sys.stderr)
-            return EXIT_USAGE
-    try:
-        os.makedirs(args.out, exist_ok=True)
-    except OSError as exc:
-        print(f"pcsim: cannot create output directory {args.out!r}: {exc}", file=sys.stderr)
+    if not _check_scheduler(args.scheduler):
         return EXIT_USAGE
+    out = _prepare_out(args.out, "sweep", args.overwrite)
+    if out is None:
+        return EXIT_USAGE
+    _print_warnings(_case_warnings([c.config for c in sweep.cases if c.config is not None]))
     bar = ProgressBar(enabled=not args.quiet and (args.progress or sys.stderr.isatty()))
     try:
-        out = run_sweep(sweep, args.out, workers=args.workers, scheduler=args.scheduler,
+        res = run_sweep(sweep, out, workers=args.workers, scheduler=args.scheduler,
+                        overwrite=args.overwrite,
                         progress=lambda frac, text: bar.update(0.0, frac, text))
     except KeyboardInterrupt:
+        with _no_second_interrupt():
+            bar.close()
+            return _interrupted("sweep")
+    except OutputDirError as exc:
         bar.close()
-        print("pcsim: sweep interrupted; finished cases are kept, the same command runs "
-              "the rest", file=sys.stderr)
-        return EXIT_INTERRUPTED
+        print(f"pcsim: {exc}", file=sys.stderr)
+        return EXIT_USAGE
     except OSError as exc:  # e.g. the scheduler cannot be reached
         bar.close()
         print(f"pcsim: {exc}", file=sys.stderr)
@@ -390,16 +360,18 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
     bar.close()
     catalog = os.path.join(args.out, "catalog.csv")
     if not args.quiet:
-        print(f"pcsim: {len(sweep.cases)} case(s), {out['n_done_before']} already done, "
-              f"{out['n_run']} run in {out['wall_s']:.1f} s; wrote {catalog}", file=sys.stderr)
+        print(f"pcsim: {len(sweep.cases)} case(s), {res['n_done_before']} already done, "
+              f"{res['n_run']} run in {res['wall_s']:.1f} s; wrote {catalog}", file=sys.stderr)
     code = EXIT_OK
-    for what, ids in (("failed", out["failed"]), ("invalid", out["invalid"]),
-                      ("not finished", out["missing"])):
+    for what, ids in (("failed", res["failed"]), ("invalid", res["invalid"]),
+                      ("not finished", res["missing"])):
         if ids:
-            shown = ", ".join(ids[:10]) + (f" and {len(ids) - 10} more" if len(ids) > 10 else "")
-            print(f"pcsim: {what} case(s): {shown} (see {catalog})", file=sys.stderr)
+            _list_ids(what, ids, catalog)
             code = EXIT_FAILED
-    if out["missing"]:
+    if res["busy"]:
+        print("pcsim: some cases are being run by another process (a lock is held); run "
+              "the same command again once it has finished", file=sys.stderr)
+    elif res["missing"]:
         print("pcsim: re-run the same command to run the cases not finished", file=sys.stderr)
     return code
 
@@ -440,6 +412,8 @@ def build_parser() -> argparse.ArgumentParser:
                     "Exit codes: 0 ok, 1 failed, 2 bad configuration, 130 interrupted.")
     add_config_args(run)
     run.add_argument("--out", "-o", metavar="DIR", required=True, help="output directory")
+    run.add_argument("--overwrite", action="store_true",
+                     help="replace the results OUT already holds (refused without it)")
     run.add_argument("--quiet", "-q", action="store_true",
                      help="no progress bar or final message (errors are still shown)")
     run.add_argument("--progress", action="store_true",
@@ -454,10 +428,13 @@ def build_parser() -> argparse.ArgumentParser:
 
     study = commands.add_parser(
         "study", help="run a study (speeds x models x seeds) and write tables, plots, report",
-        description="Run the cases of a study file in parallel (each like `pcsim run` into "
-                    "OUT/cases/ID/), then write OUT/summary.csv, OUT/cases.csv, OUT/plots/ "
-                    "and OUT/report.md over every case OUT holds. Exit codes: 0 ok, "
-                    "1 a case failed, 2 bad configuration, 130 interrupted.")
+        description="Run the cases of a study file that OUT does not hold yet, in parallel "
+                    "(each like `pcsim run` into OUT/cases/ID/; locally or on a Dask "
+                    "scheduler), then write OUT/summary.csv, OUT/cases.csv, OUT/plots/ and "
+                    "OUT/report.md over every case OUT holds. Re-running the same command "
+                    "runs only the missing cases; another study into the same OUT is "
+                    "refused unless --overwrite. Exit codes: 0 ok, 1 a case failed or is not "
+                    "finished, 2 bad configuration or OUT, 130 interrupted.")
     add_config_args(study)
     study.add_argument("--out", "-o", metavar="DIR", required=True, help="output directory")
     study.add_argument("--speed", type=float, action="append", metavar="KMH",
@@ -468,6 +445,12 @@ def build_parser() -> argparse.ArgumentParser:
                        help="run only this seed (repeatable)")
     study.add_argument("--workers", "-j", type=int, metavar="N",
                        help="parallel processes (default: study.workers)")
+    study.add_argument("--scheduler", metavar="ADDRESS",
+                       help="run the cases on this Dask distributed scheduler, "
+                            "e.g. tcp://10.0.0.5:8786")
+    study.add_argument("--overwrite", action="store_true",
+                       help="replace what OUT holds of another study or run (cases whose "
+                            "configuration is unchanged are kept)")
     study.add_argument("--report-only", action="store_true",
                        help="run nothing; re-evaluate the cases OUT holds")
     study.add_argument("--quiet", "-q", action="store_true",
@@ -491,6 +474,9 @@ def build_parser() -> argparse.ArgumentParser:
                        help="local processes (default: sweep.workers; not used with --scheduler)")
     sweep.add_argument("--scheduler", metavar="ADDRESS",
                        help="Dask distributed scheduler, e.g. tcp://10.0.0.5:8786")
+    sweep.add_argument("--overwrite", action="store_true",
+                       help="replace what OUT holds of another sweep or run (cases whose "
+                            "configuration is unchanged are kept)")
     sweep.add_argument("--quiet", "-q", action="store_true",
                        help="no progress bar or final message (errors are still shown)")
     sweep.add_argument("--progress", action="store_true",

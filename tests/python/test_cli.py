@@ -229,7 +229,7 @@ def test_progress_bar_shown_when_forced(fake_model, config_file, tmp_path, capsy
     err = capsys.readouterr().err
     assert "100.0%" in err and "[" + "#" * 30 + "]" in err
     # Not a terminal and not forced: no bar.
-    assert cli.main(["run", str(config_file), "--out", str(tmp_path / "o")]) == 0
+    assert cli.main(["run", str(config_file), "--out", str(tmp_path / "o2")]) == 0
     assert "%" not in capsys.readouterr().err
 
 

@@ -1,116 +1,129 @@
-"""Running the cases of a study in parallel local processes."""
+"""Running a study: a sweep over speed x model x seed on the case engine, plus its report."""
 
 from __future__ import annotations
 
-import concurrent.futures as cf
-import multiprocessing as mp
+import contextlib
+import hashlib
+import json
 import os
-import queue as _queue
 import time
 from typing import Any, Callable
 
-from pcsim.config import load_config_dict
+from pcsim.cases import Dask, Local, case_spec, run_cases
+from pcsim.io import to_json_compatible, write_summary
+from pcsim.io.outdir import claim_output
+from pcsim.sweep.worker import evaluate_case_dir
 
-from .spec import Case
+from .spec import Study, load_study
 
-__all__ = ["run_cases"]
-
-_PROGRESS_INTERVAL = 0.5  # s between progress messages of one case
-
-
-class _QueueBar:
-    """The progress callback of one case, forwarded to the parent (throttled)."""
-
-    def __init__(self, q: Any, case_id: str):
-        self.q, self.case_id, self.last = q, case_id, 0.0
-
-    def update(self, t: float, fraction: float) -> None:
-        now = time.monotonic()
-        if self.q is not None and (now - self.last >= _PROGRESS_INTERVAL or fraction >= 1.0):
-            self.last = now
-            try:
-                self.q.put_nowait((self.case_id, float(fraction)))
-            except Exception:  # a progress message is never worth failing a run
-                pass
-
-    def close(self) -> None:
-        pass
+__all__ = ["fingerprint", "run_study"]
 
 
-def _run_one(case_id: str, values: dict, source: str, out_dir: str, config_path: str,
-             overrides: dict, q: Any) -> dict[str, Any]:
-    """Child process: one case, like ``pcsim run`` into ``out_dir``."""
-    started = time.perf_counter()
-    try:
-        from pcsim.cli import run_to_directory
+def _version() -> str:
+    from pcsim import __version__
 
-        cfg = load_config_dict(values, source=source)
-        os.makedirs(out_dir, exist_ok=True)
-        code = run_to_directory(cfg, out_dir, config_path=config_path,
-                                overrides=overrides, bar=_QueueBar(q, case_id), quiet=True)
-        return {"id": case_id, "code": code, "wall_s": time.perf_counter() - started}
-    except BaseException as exc:  # recorded; the other cases go on
-        return {"id": case_id, "code": 1, "wall_s": time.perf_counter() - started,
-                "error": f"{type(exc).__name__}: {exc}"}
+    return str(__version__)
 
 
-def run_cases(cases: list[Case], out: str, config_path: str, workers: int,
-              progress: Callable[[float, str], None] | None = None) -> dict[str, dict]:
-    """Run ``cases`` into ``out/cases/<id>/`` with ``workers`` processes (spawn).
+def fingerprint(study: Study) -> str:
+    """What makes two studies the same: their cases and study keys (not the worker count)."""
+    params = {k: v for k, v in study.params.items() if k != "workers"}
+    cases = [[c.id, c.config.to_dict()] for c in study.cases]
+    text = json.dumps(to_json_compatible({"study": params, "cases": cases}), sort_keys=True)
+    return hashlib.sha256(text.encode("utf-8")).hexdigest()
 
-    Returns case id -> {"code", "wall_s", "error"?}.  A case that raises, or whose
-    process dies, is recorded as failed (with a summary.json saying why, if the case
-    wrote none) and the others go on.  ``progress(fraction, text)`` is called in this
-    process as the cases advance.
+
+def _eval_params(study: Study) -> dict[str, Any]:
+    from pcsim.config.study import EVALUATION_PARAMS
+
+    return {p.name: study.params[p.name] for p in EVALUATION_PARAMS}
+
+
+def run_study(study: Study | str, out: str, *, speeds=None, models=None, seeds=None,
+              workers: int | None = None, scheduler: str | None = None, run: bool = True,
+              plots: bool = True, overwrite: bool = False,
+              progress: Callable[[float, str], None] | None = None) -> dict[str, Any]:
+    """Run the selected cases of a study that ``out`` does not hold yet (the case engine
+    :func:`pcsim.cases.run_cases`: local processes, or ``scheduler`` a Dask address), then
+    write its tables, plots and report over every case ``out`` holds.
+
+    ``out`` holding anything but this same study is refused
+    (:class:`~pcsim.io.outdir.OutputDirError`) unless ``overwrite`` (cases whose
+    configuration is unchanged are kept).  ``run=False`` only re-evaluates what ``out``
+    holds.  Returns ``{"summary", "cases", "figures", "n_run", "n_done_before", "wall_s",
+    "failed", "busy"}``.  KeyboardInterrupt: the queue is cancelled, finished cases are
+    kept (the same command resumes), and the interrupt re-raised.
     """
-    ctx = mp.get_context("spawn")
-    results: dict[str, dict] = {}
-    fractions = {c.id: 0.0 for c in cases}
-    manager = ctx.Manager() if progress else None
-    q = manager.Queue() if manager else None
-    try:
-        with cf.ProcessPoolExecutor(max_workers=max(1, workers), mp_context=ctx) as pool:
-            futures = {}
-            for c in cases:
-                d = os.path.join(out, "cases", c.id)
-                for name in ("summary.json", "results.nc"):  # never report an older run
-                    if os.path.exists(os.path.join(d, name)):
-                        os.remove(os.path.join(d, name))
-                futures[pool.submit(_run_one, c.id, c.config.to_dict(), c.config.source, d,
-                                    config_path, c.overrides, q)] = c
-            pending = set(futures)
-            while pending:
-                done, pending = cf.wait(pending, timeout=0.25)
-                for fut in done:
-                    c = futures[fut]
-                    try:
-                        results[c.id] = fut.result()
-                    except BaseException as exc:  # e.g. the process died (BrokenProcessPool)
-                        results[c.id] = {"id": c.id, "code": 1, "wall_s": float("nan"),
-                                         "error": f"{type(exc).__name__}: {exc}"}
-                    fractions[c.id] = 1.0
-                if q is not None:
-                    while True:
-                        try:
-                            cid, frac = q.get_nowait()
-                        except (_queue.Empty, OSError, EOFError):
-                            break
-                        if cid in fractions and fractions[cid] < 1.0:
-                            fractions[cid] = frac
-                if progress:
-                    n_done = len(results)
-                    frac = sum(fractions.values()) / max(1, len(fractions))
-                    progress(frac, f"{n_done}/{len(cases)} cases done")
-    finally:
-        if manager is not None:
-            manager.shutdown()
-    for c in cases:  # a case whose process died wrote no summary: say why
-        r = results[c.id]
-        path = os.path.join(out, "cases", c.id, "summary.json")
-        if "error" in r and not os.path.exists(path):
-            from pcsim.io import write_summary
+    from .evaluate import aggregate, evaluate_case
+    from .report import CASE_COLUMNS, SUMMARY_COLUMNS, write_csv, write_report
 
-            os.makedirs(os.path.dirname(path), exist_ok=True)
-            write_summary(path, {"status": "failed", "message": r["error"],
-                                 "wall_time_s": r["wall_s"], "solver_stats": {}})
-    return results
+    if not isinstance(study, Study):
+        study = load_study(study)
+    started = time.perf_counter()
+    out = os.path.abspath(out)
+    fp = fingerprint(study)
+    if run:
+        claim_output(out, "study", fp, overwrite)
+    else:  # re-evaluating: the directory stays claimed by the study that ran there
+        with contextlib.suppress(OSError, ValueError, AttributeError):
+            with open(os.path.join(out, "study.json"), encoding="utf-8") as fh:
+                fp = json.load(fh).get("fingerprint", fp)
+    os.makedirs(out, exist_ok=True)
+    selected = study.select(speeds, models, seeds)
+    workers = workers or study.params["workers"]
+    config_path = os.path.abspath(study.source.removesuffix(" with overrides"))
+    info: dict[str, Any] = {"pcsim_version": _version(), "study_config": config_path,
+                            "fingerprint": fp, "workers": workers,
+                            "backend": f"dask {scheduler}" if scheduler else "local"}
+    ran: dict[str, dict] = {}
+    busy: list[str] = []
+    n_before = 0
+    if run and selected:
+        write_summary(os.path.join(out, "study.json"), {**info, "state": "running",
+                                                         "selected": [c.id for c in selected]})
+        params = _eval_params(study)
+        specs = [case_spec(c.id, c.config, os.path.join(out, "cases", c.id),
+                           config_path=config_path, overrides=c.overrides, params=params,
+                           index=i) for i, c in enumerate(selected)]
+        backend = Dask(scheduler) if scheduler else Local(workers)
+        results = run_cases(specs, backend, evaluate=evaluate_case_dir, progress=progress)
+        try:
+            for r in results:
+                if r.ran and r.summary is not None:
+                    ran[r.spec["id"]] = {"status": r.summary.get("status"),
+                                         "wall_s": r.summary.get("wall_time_s")}
+                elif r.summary is not None:
+                    n_before += 1
+                elif r.note.startswith("busy"):
+                    busy.append(r.spec["id"])
+        except KeyboardInterrupt:
+            write_summary(os.path.join(out, "study.json"), {
+                **info, "state": "interrupted", "selected": [c.id for c in selected],
+                "run": ran, "wall_s": time.perf_counter() - started})
+            raise
+        finally:
+            results.close()
+    run_wall = time.perf_counter() - started
+
+    rows = [evaluate_case(study, c, os.path.join(out, "cases", c.id)) for c in study.cases]
+    summary = aggregate(study, rows)
+    write_csv(os.path.join(out, "summary.csv"), summary, SUMMARY_COLUMNS)
+    write_csv(os.path.join(out, "cases.csv"), rows, CASE_COLUMNS)
+    figures = {}
+    if plots:
+        from .plots import make_plots
+
+        figures = make_plots(study, out, rows, summary)
+    info.update(n_run=len(ran), wall_s=run_wall)
+    write_report(os.path.join(out, "report.md"), study, summary, rows, figures, info)
+    selected_ids = {c.id for c in selected} if run else set()
+    failed = sorted(r["id"] for r in rows if r["status"] == "failed" and r["id"] in selected_ids)
+    missing = sorted(r["id"] for r in rows if r["status"] in ("missing", "stale")
+                     and r["id"] in selected_ids)
+    write_summary(os.path.join(out, "study.json"), {
+        **info, "state": "finished", "selected": sorted(selected_ids), "run": ran,
+        "n_done_before": n_before, "failed": failed, "missing": missing,
+        "busy": busy, "statuses": {r["id"]: r["status"] for r in rows},
+        "total_wall_s": time.perf_counter() - started})
+    return {"summary": summary, "cases": rows, "figures": figures, "n_run": len(ran),
+            "n_done_before": n_before, "wall_s": run_wall, "failed": failed, "missing": missing, "busy": busy}
