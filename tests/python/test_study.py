@@ -146,17 +146,24 @@ def test_short_study_end_to_end_through_the_cli(tmp_path):
     assert "No reason recorded yet" in report  # no discrepancy_note in this study file
     assert "58.69" in report  # the paper's 80 km/h rigid-flexible mean
 
-    # Re-run one model only: two cases run, the tables still cover all four.
-    before = (out / "cases" / "v80_rigid-flexible_s1" / "results.nc").stat().st_mtime_ns
+    # One model again: its cases are done (resume), nothing runs, the tables cover all four.
+    before = {c.name: (c / "results.nc").stat().st_mtime_ns for c in (out / "cases").iterdir()}
     p = pcsim("study", str(study), "--out", str(out), "--model", "rigid", "--quiet")
     assert p.returncode == 0, p.stderr
     info = json.loads((out / "study.json").read_text())
-    assert info["n_run"] == 2 and sorted(info["selected"]) == ["v80_rigid_s1", "v80_rigid_s2"]
-    assert (out / "cases" / "v80_rigid-flexible_s1" / "results.nc").stat().st_mtime_ns == before
+    assert info["n_run"] == 0 and info["n_done_before"] == 2
+    assert sorted(info["selected"]) == ["v80_rigid_s1", "v80_rigid_s2"]
+    assert {c.name: (c / "results.nc").stat().st_mtime_ns
+            for c in (out / "cases").iterdir()} == before
     assert len(read_csv(out / "cases.csv")) == 4
 
-    # A changed configuration makes the old cases stale, not silently reused.
+    # Another study into the same --out is refused, nothing touched ...
     write(tmp_path, SHORT.replace("n_spans = 3", "n_spans = 4"))
+    report_before = (out / "report.md").read_bytes()
+    p = pcsim("study", str(study), "--out", str(out), "--quiet")
+    assert p.returncode == 2 and "another study" in p.stderr and "--overwrite" in p.stderr
+    assert (out / "report.md").read_bytes() == report_before
+    # ... and re-evaluated as it is, its old cases are stale, not silently reused.
     p = pcsim("study", str(study), "--out", str(out), "--report-only", "--quiet")
     assert {c["status"] for c in read_csv(out / "cases.csv")} == {"stale"}
 

@@ -171,8 +171,8 @@ def test_local_sweep_catalog(reference):
     for r in rows:
         assert 40.0 < float(r["mean"]) < 70.0 and float(r["std"]) > 0
         s = json.loads((out / "cases" / r["id"] / "summary.json").read_text())
-        assert s["status"] == "ok" and s["sweep"]["metrics"]["mean"] == float(r["mean"])
-        assert s["sweep"]["config"]["busbar"]["span_length"] == float(r["busbar.span_length"])
+        assert s["status"] == "ok" and s["case"]["metrics"]["mean"] == float(r["mean"])
+        assert s["case"]["config"]["busbar"]["span_length"] == float(r["busbar.span_length"])
     info = json.loads((out / "sweep.json").read_text())
     assert info["state"] == "finished" and info["n_run"] == 20
     # the same command again runs nothing (other workers or a description do not matter)
@@ -190,7 +190,7 @@ def test_dask_local_cluster_matches_local_processes(reference, tmp_path):
         p = pcsim("sweep", path, "--out", out, "--scheduler", cluster.scheduler_address)
         assert p.returncode == 0, p.stderr
         pids = {json.loads((out / "cases" / r["id"] / "summary.json").read_text())
-                ["sweep"]["pid"] for r in read_csv(out / "catalog.csv")}
+                ["pid"] for r in read_csv(out / "catalog.csv")}
         with distributed.Client(cluster) as client:
             worker_pids = set(client.run(os.getpid).values())
     assert pids <= worker_pids and len(pids) >= 1  # ran on the cluster's worker processes
@@ -208,7 +208,7 @@ def _done(out):
     n = 0
     for d in (out / "cases").glob("*"):
         try:
-            n += "sweep" in json.loads((d / "summary.json").read_text())
+            n += json.loads((d / "summary.json").read_text()).get("case", {}).get("complete", False)
         except (OSError, ValueError):
             pass
     return n
@@ -231,7 +231,7 @@ def test_sigkill_then_resume_runs_only_the_missing_cases(reference, tmp_path):
     assert 3 <= n_killed < 20, f"kill did not land mid-way ({n_killed} cases done)"
     before = {d.name: (d / "summary.json").stat().st_mtime_ns
               for d in (out / "cases").glob("*") if (d / "summary.json").exists()
-              and "sweep" in (d / "summary.json").read_text()}
+              and '"complete": true' in (d / "summary.json").read_text()}
 
     p = pcsim("sweep", path, "--out", out, "--workers", 2)
     assert p.returncode == 0, p.stderr
@@ -285,10 +285,18 @@ def test_changed_base_makes_cases_stale_and_reruns_them(reference, tmp_path):
     p = pcsim("sweep", write(tmp_path, one), "--out", out)
     assert p.returncode == 0, p.stderr
     one = one.replace("t_end = 0.3", "t_end = 0.25")
+    # another sweep into the same --out: refused, nothing touched
+    before = sorted((d.name, (d / "summary.json").stat().st_mtime_ns)
+                    for d in (out / "cases").glob("*"))
     p = pcsim("sweep", write(tmp_path, one), "--out", out)
+    assert p.returncode == 2 and "another sweep" in p.stderr and "--overwrite" in p.stderr
+    assert sorted((d.name, (d / "summary.json").stat().st_mtime_ns)
+                  for d in (out / "cases").glob("*")) == before
+    p = pcsim("sweep", write(tmp_path, one), "--out", out, "--overwrite")
     assert p.returncode == 0 and "0 already done, 2 run" in p.stderr, p.stderr
     # another evaluation (sweep.* key) also makes the cases stale
-    p = pcsim("sweep", write(tmp_path, one), "--out", out, "--set", "sweep.window_start_s=0.1")
+    p = pcsim("sweep", write(tmp_path, one), "--out", out, "--set", "sweep.window_start_s=0.1",
+              "--overwrite")
     assert p.returncode == 0 and "0 already done, 2 run" in p.stderr, p.stderr
 
 

@@ -26,8 +26,9 @@ def _version() -> str:
 
 
 def fingerprint(study: Study) -> str:
-    """What makes two studies the same: their cases and study keys (not the worker count)."""
-    params = {k: v for k, v in study.params.items() if k != "workers"}
+    """What makes two studies the same: their cases and evaluation keys (not the worker
+    count or the texts of the report, which is rewritten from the cases every time)."""
+    params = _eval_params(study)
     cases = [[c.id, c.config.to_dict()] for c in study.cases]
     text = json.dumps(to_json_compatible({"study": params, "cases": cases}), sort_keys=True)
     return hashlib.sha256(text.encode("utf-8")).hexdigest()

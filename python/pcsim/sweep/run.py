@@ -70,8 +70,9 @@ def _spec(sweep: Sweep, case: SweepCase, out: str) -> dict[str, Any]:
 
 
 def fingerprint(sweep: Sweep) -> str:
-    """What makes two sweeps the same (their cases and evaluation; not the worker count)."""
-    params = {k: v for k, v in sweep.params.items() if k != "workers"}
+    """What makes two sweeps the same: their cases and evaluation keys (not the worker count
+    or the description)."""
+    params = sweep.eval_params
     cases = [[c.id, c.config.to_dict() if c.config is not None else c.error]
              for c in sweep.cases]
     text = json.dumps(to_json_compatible({"sweep": params, "cases": cases}), sort_keys=True)
