@@ -13,7 +13,11 @@ are checked against measured peak resident memory in ``tests/python/test_reliabi
   KLU factors) and ``BYTES_PER_UNKNOWN`` per unknown (IDA's history and work vectors);
 * the output: ``BYTES_PER_OUTPUT_VALUE`` per stored value (samples x signals, plus samples
   x unknowns with ``output.state = true``): the core's growing buffer, the arrays handed to
-  Python and the per-signal copies.
+  Python and the per-signal copies;
+* the track irregularity (``load.kind = "vehicle"``): ``BYTES_PER_PROFILE_SAMPLE`` per sample
+  of its six profiles (three surfaces, two sides), each ``track.dx`` apart over the car's
+  travel, at least ``2 / track.n_min`` (the generator's longest wavelength twice), plus the
+  spread of the tires (bogie distance + guide axle distance).
 
 Unknowns: 4 per busbar node (deflection, slope and their rates; nodes = elements + 1, the
 elements of the moving window only when ``busbar.window_spans`` is used) plus 2 per
@@ -31,11 +35,16 @@ from typing import Any, Mapping
 from .config import ConfigError
 
 __all__ = ["MemoryEstimate", "estimate_memory", "check_resources",
-           "BYTES_PER_NNZ", "BYTES_PER_UNKNOWN", "BYTES_PER_OUTPUT_VALUE"]
+           "BYTES_PER_NNZ", "BYTES_PER_UNKNOWN", "BYTES_PER_OUTPUT_VALUE",
+           "BYTES_PER_PROFILE_SAMPLE"]
 
 BYTES_PER_NNZ = 160.0           # measured 122 B per nonzero (Release build, 7.2e6 nonzeros)
 BYTES_PER_UNKNOWN = 256.0       # IDA: about 25 vectors of doubles
 BYTES_PER_OUTPUT_VALUE = 32.0   # measured 16 to 26 B per stored double
+# measured 32 B peak per sample in pcsim.model.track_profiles (FFT work arrays, faces, sums;
+# tracemalloc, 3.3e5 and 6.7e5 samples), doubled for the core's copy and its interpolation
+BYTES_PER_PROFILE_SAMPLE = 64.0
+N_PROFILES = 6  # running, guiding, stabilizing surfaces x left, right
 GB = 1e9
 
 
@@ -50,18 +59,24 @@ class MemoryEstimate:
     output_signals: float   # time series stored per sample (including the state columns)
     model_bytes: float      # sparse model, solver and factorization
     output_bytes: float
+    profile_samples: float = 0.0  # track irregularity samples, all profiles
+    profile_bytes: float = 0.0
 
     @property
     def total_bytes(self) -> float:
-        return self.model_bytes + self.output_bytes
+        return self.model_bytes + self.output_bytes + self.profile_bytes
 
     def describe(self) -> str:
-        """One line: the total and its two parts with the sizes they come from."""
-        return (f"{_gb(self.total_bytes)} GB = model {_gb(self.model_bytes)} GB "
+        """One line: the total and its parts with the sizes they come from."""
+        text = (f"{_gb(self.total_bytes)} GB = model {_gb(self.model_bytes)} GB "
                 f"({_count(self.elements)} busbar elements, {_count(self.unknowns)} unknowns, "
                 f"{_count(self.jacobian_nnz)} Jacobian nonzeros) + output "
                 f"{_gb(self.output_bytes)} GB ({_count(self.output_samples)} samples x "
                 f"{_count(self.output_signals)} signals)")
+        if self.profile_samples:
+            text += (f" + track irregularity {_gb(self.profile_bytes)} GB "
+                     f"({_count(self.profile_samples)} profile samples)")
+        return text
 
 
 def _gb(b: float) -> str:
@@ -108,9 +123,23 @@ def estimate_memory(cfg: Any) -> MemoryEstimate:
         signals += unknowns
     model_bytes = BYTES_PER_NNZ * nnz + BYTES_PER_UNKNOWN * unknowns
     output_bytes = BYTES_PER_OUTPUT_VALUE * samples * signals
+    profile_samples = _profile_samples(v, t_end)
     return MemoryEstimate(elements=elements, unknowns=unknowns, jacobian_nnz=nnz,
                           output_samples=samples, output_signals=signals,
-                          model_bytes=model_bytes, output_bytes=output_bytes)
+                          model_bytes=model_bytes, output_bytes=output_bytes,
+                          profile_samples=profile_samples,
+                          profile_bytes=BYTES_PER_PROFILE_SAMPLE * profile_samples)
+
+
+def _profile_samples(v: Mapping[str, Mapping[str, Any]], t_end: float) -> float:
+    """Samples of the track profiles (as pcsim.model.track_profiles makes them), or 0."""
+    if v["load"]["kind"] != "vehicle" or "track" not in v:
+        return 0.0
+    t, veh = v["track"], v["vehicle"]
+    travel = max(float(v["load"]["speed"]) * t_end + 1.0, 2.0 / float(t["n_min"]))
+    spread = float(veh["bogie_distance"]) + float(veh["guide_axle_distance"])
+    n = (travel + spread) / float(t["dx"]) + 1.0
+    return N_PROFILES * n if math.isfinite(n) else math.inf
 
 
 def check_resources(cfg: Any, source: str | None = None,
@@ -126,7 +155,10 @@ def check_resources(cfg: Any, source: str | None = None,
         est = replace(est, output_samples=0.0, output_bytes=0.0)
     limit = float(v.get("limits", {}).get("max_memory_gb", 0.0))
     if limit > 0 and not est.total_bytes <= limit * GB:
-        if est.model_bytes >= est.output_bytes:
+        if est.profile_bytes >= max(est.model_bytes, est.output_bytes):
+            hint = ("a coarser or shorter track profile (track.dx; track.n_min: each profile "
+                    "holds at least 2 / n_min of track)")
+        elif est.model_bytes >= est.output_bytes:
             hint = ("fewer busbar elements (busbar.n_spans, busbar.elements_per_span, or a "
                     "moving window busbar.window_spans)")
         else:

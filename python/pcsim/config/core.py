@@ -13,9 +13,74 @@ from .parameters import SCHEMA
 from .schema import ConfigError, Values
 from .toml_writer import dumps
 
-__all__ = ["Config", "load_config", "load_config_dict", "parse_override"]
+__all__ = ["Config", "MAX_CONFIG_BYTES", "MAX_NESTING", "apply_overrides", "load_config",
+           "load_config_dict", "parse_override", "read_toml_file"]
 
 _MISSING = object()
+
+# A configuration is a few kB; even a long probe list stays far below this.  The cap stops
+# a mistyped path such as /dev/zero or a multi-GB file from exhausting memory.
+MAX_CONFIG_BYTES = 4 * 2**20
+# pcsim's deepest value is a list of lists inside a table inside a table (sweep axes);
+# anything much deeper is a mistake, and it must not reach recursive code.
+MAX_NESTING = 10
+
+
+def _depth(value: Any, level: int = 0) -> tuple[int, str]:
+    """Nesting depth of parsed TOML and the dotted path of its deepest point."""
+    if level > MAX_NESTING:
+        return level, ""
+    if isinstance(value, Mapping):
+        items = [(str(k), v) for k, v in value.items()]
+    elif isinstance(value, list):
+        items = [(f"[{i}]", v) for i, v in enumerate(value)]
+    else:
+        return level, ""
+    best, where = level, ""
+    for name, v in items:
+        d, w = _depth(v, level + 1)
+        if d > best:
+            best, where = d, (name + ("" if w.startswith("[") or not w else ".") + w)
+    return best, where
+
+
+def read_toml_file(path: str | os.PathLike, what: str | None = None) -> tuple[dict, str]:
+    """Read a TOML file -> (tables, text); every problem a :class:`ConfigError` keyed by
+    ``what`` (default: the file name): unreadable, larger than MAX_CONFIG_BYTES, not UTF-8
+    (the byte and its line are named), invalid TOML, nested deeper than MAX_NESTING.  A
+    UTF-8 byte-order mark (as some Windows editors write) is accepted."""
+    source = os.fspath(path)
+    key = what or source
+    try:
+        with open(source, "rb") as fh:
+            raw = fh.read(MAX_CONFIG_BYTES + 1)
+    except OSError as exc:
+        raise ConfigError([(key, f"cannot read file: {exc.strerror or exc}")], source) from None
+    if len(raw) > MAX_CONFIG_BYTES:
+        raise ConfigError([(key, f"larger than {MAX_CONFIG_BYTES // 2**20} MiB: not a "
+                                 "configuration file (check the path)")], source)
+    if raw.startswith(b"\xef\xbb\xbf"):
+        raw = raw[3:]
+    try:
+        text = raw.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        line = raw.count(b"\n", 0, exc.start) + 1
+        col = exc.start - (raw.rfind(b"\n", 0, exc.start) + 1) + 1
+        raise ConfigError([(key, f"not UTF-8 text: byte 0x{raw[exc.start]:02x} at line "
+                                 f"{line}, column {col}; save the file as UTF-8")],
+                          source) from None
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise ConfigError([(key, f"invalid TOML: {exc}")], source) from None
+    except RecursionError:
+        raise ConfigError([(key, f"invalid: arrays or tables nested more than {MAX_NESTING} "
+                                 "deep")], source) from None
+    depth, where = _depth(data)
+    if depth > MAX_NESTING:
+        raise ConfigError([(where.split("[")[0] or key, f"nested more than {MAX_NESTING} "
+                                                         "deep: not a pcsim value")], source)
+    return data, text
 
 
 class Config:
@@ -115,7 +180,7 @@ class Config:
         replaces the other (``load.speed``).  Raises :class:`ConfigError`.
         """
         data = self.to_dict()
-        errors = _apply_overrides(data, overrides)
+        errors = apply_overrides(data, overrides)
         src = source or f"{self.source} with overrides"
         if errors:
             raise ConfigError(errors, src)
@@ -137,7 +202,7 @@ class Config:
         return Config(copy.deepcopy(self._values, memo), self.source)
 
 
-def _apply_overrides(data: dict, overrides: Mapping[str, Any]) -> list[tuple[str, str]]:
+def apply_overrides(data: dict, overrides: Mapping[str, Any]) -> list[tuple[str, str]]:
     """Merge dotted-key overrides into raw nested ``data`` in place.
 
     Setting one key of an alternative-unit group removes the others (unless
@@ -166,6 +231,9 @@ def _apply_overrides(data: dict, overrides: Mapping[str, Any]) -> list[tuple[str
     return errors
 
 
+_apply_overrides = apply_overrides  # the former private name, still used by study and sweep
+
+
 def load_config_dict(data: Mapping[str, Any], source: str = "<dict>") -> Config:
     """Validate nested ``{section: {key: value}}`` data (e.g. parsed TOML).
 
@@ -184,16 +252,10 @@ def load_config(path: str | os.PathLike,
     errors are reported as :class:`ConfigError` too, keyed by the file name.
     """
     source = os.fspath(path)
-    try:
-        with open(source, "rb") as fh:
-            data = tomllib.load(fh)
-    except OSError as exc:
-        raise ConfigError([(source, f"cannot read file: {exc.strerror or exc}")], source) from None
-    except tomllib.TOMLDecodeError as exc:
-        raise ConfigError([(source, f"invalid TOML: {exc}")], source) from None
+    data, _ = read_toml_file(source)
     if overrides:
         source += " with overrides"
-        errors = _apply_overrides(data, overrides)
+        errors = apply_overrides(data, overrides)
         if errors:
             raise ConfigError(errors, source)
     return load_config_dict(data, source=source)

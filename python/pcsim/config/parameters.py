@@ -434,6 +434,23 @@ def _check_pantograph(v: Values) -> Errors:
         yield ("pantograph.head_pivot", "must differ from the knee")
     if np.linalg.norm(D) < 1e-3:
         yield ("pantograph.rod_base", "must differ from the pivot A at the origin")
+    # Plausibility: a side collector reaches about 0.5 m; points beyond MAX_PANTOGRAPH_REACH
+    # are typing errors (knee = [10, 10] calibrated a 442 kN spring preload, "ok").
+    for name in _PANTOGRAPH_POINTS:
+        r = float(np.linalg.norm(v[f"pantograph.{name}"]))
+        if r > MAX_PANTOGRAPH_REACH:
+            yield (f"pantograph.{name}", f"is {r:.3g} m from the pivot A; a pantograph point "
+                                         f"must lie within {MAX_PANTOGRAPH_REACH:g} m of it "
+                                         "(a side collector reaches about 0.5 m)")
+    for name in ("upper_extension", "head_drop", "strip_height", "strip_length"):
+        if v[f"pantograph.{name}"] > MAX_PANTOGRAPH_REACH:
+            yield (f"pantograph.{name}", f"must be <= {MAX_PANTOGRAPH_REACH:g} m (a side "
+                                         f"collector's size), got {v[f'pantograph.{name}']:g}")
+
+
+MAX_PANTOGRAPH_REACH = 1.5  # m: three times the reach of the assumed side collector
+_PANTOGRAPH_POINTS = ("knee", "head_pivot", "rod_base", "spring_lever", "spring_anchor",
+                      "damper_arm", "damper_base")
 
 
 PANTOGRAPH = Section(
@@ -554,6 +571,33 @@ def _check_vehicle(v: Values) -> Errors:
                                    f"{v['vehicle.car_mass']:g} + {v['vehicle.payload']:g} kg")
 
 
+def _check_vehicle_geometry(v: Values) -> Errors:
+    """Plausibility against the car and the beam: the busbar lies outside the beam face and
+    within the car's width, the pantograph base (busbar_y minus the strip's reach) within
+    the car's width, the pantograph on its bogie and its plane on the beam's side."""
+    half_beam, half_car = v["vehicle.beam_width"] / 2, v["vehicle.car_width"] / 2
+    y = v["vehicle.busbar_y"]
+    if not -half_car <= y < -half_beam:
+        yield ("vehicle.busbar_y", f"must lie outside the beam face (< -beam_width / 2 = "
+                                   f"{-half_beam:g} m) and within the car's half width "
+                                   f"({-half_car:g} m), got {y:g}")
+    elif "pantograph.head_pivot" in v:
+        base = y - (v["pantograph.head_pivot"][1] + v["pantograph.strip_height"])
+        if not -half_car <= base <= half_car:
+            yield ("vehicle.busbar_y", f"puts the pantograph base at y = {base:.3g} m "
+                                       f"(busbar_y - head_pivot[1] - strip_height), outside "
+                                       f"the car's width (+-{half_car:g} m)")
+    x, reach = v["vehicle.pantograph_x"], v["vehicle.guide_axle_distance"]
+    if abs(x) > reach:
+        yield ("vehicle.pantograph_x", f"must be within the front bogie, |x| <= "
+                                       f"guide_axle_distance ({reach:g} m), got {x:g}")
+    z, z_low = v["vehicle.pantograph_z"], v["vehicle.stabilizing_z"] - 0.5
+    if not z_low <= z <= 0.0:
+        yield ("vehicle.pantograph_z", f"must lie on the beam's side, between 0.5 m below the "
+                                       f"stabilizing wheels ({z_low:g} m) and the beam top "
+                                       f"(0 m), got {z:g}")
+
+
 VEHICLE = Section(
     "vehicle",
     "The straddle-monorail car (pcsim.vehicle): car body and two bogies (rigid, constant "
@@ -620,7 +664,7 @@ VEHICLE = Section(
            "(insulator bracket).", lt=0.0),
     ),
     active_when=("load.kind", "vehicle"),
-    checks=(_check_vehicle,),
+    checks=(_check_vehicle, _check_vehicle_geometry),
 )
 
 

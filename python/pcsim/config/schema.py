@@ -14,6 +14,7 @@ import difflib
 import math
 import numbers
 import re
+import sys
 from collections.abc import Callable, Iterable, Iterator, Mapping
 from dataclasses import dataclass, field
 from typing import Any
@@ -216,6 +217,11 @@ class Param:
                 return None, f"must be finite, got {_short_int(value)}"
             if not math.isfinite(value):
                 return None, f"must be finite, got {format_value(value)}"
+            # Subnormal numbers (5e-324) pass "> 0" but are no physical value: they lose
+            # precision and overflow anything divided by them.
+            if value != 0.0 and abs(value) < sys.float_info.min:
+                return None, (f"must be 0 or at least {sys.float_info.min:.3g} in magnitude "
+                              f"(a subnormal number), got {format_value(value)}")
         ok = (
             (self.gt is None or value > self.gt)
             and (self.ge is None or value >= self.ge)

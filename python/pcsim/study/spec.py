@@ -4,14 +4,15 @@ from __future__ import annotations
 
 import copy
 import os
-import tomllib
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import Any
 
 from pcsim.config import Config, ConfigError, load_config_dict
-from pcsim.config.core import _apply_overrides
+from pcsim.config.core import apply_overrides as _apply_overrides
+from pcsim.config.core import read_toml_file
 from pcsim.config.study import STUDY_SCHEMA
+from pcsim.resources import check_resources
 
 __all__ = ["Case", "Study", "load_study", "case_id"]
 
@@ -86,11 +87,10 @@ def _merge(base: dict, extra: Mapping) -> dict:
     return out
 
 
-def read_toml(path: str) -> tuple[dict, str]:
-    """A TOML file's tables and its text (OSError, TOMLDecodeError, UnicodeDecodeError)."""
-    with open(path, "rb") as fh:
-        text = fh.read().decode("utf-8")
-    return tomllib.loads(text), text
+def read_toml(path: str, what: str | None = None) -> tuple[dict, str]:
+    """A TOML file's tables and its text; ConfigError keyed by ``what`` (default: the path)
+    for an unreadable, oversized, non-UTF-8, invalid or too deeply nested file."""
+    return read_toml_file(path, what)
 
 
 def base_config(file_dir: str, base: str, section: str, data: Mapping, case_over: Mapping,
@@ -105,10 +105,8 @@ def base_config(file_dir: str, base: str, section: str, data: Mapping, case_over
         base_path = os.path.join(file_dir, base)
         try:
             config, text = read_toml(base_path)
-        except OSError as exc:
-            errors.append((f"{section}.base", f"cannot read {base_path}: {exc.strerror or exc}"))
-        except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
-            errors.append((f"{section}.base", f"invalid TOML in {base_path}: {exc}"))
+        except ConfigError as exc:
+            errors.extend((f"{section}.base", f"{base_path}: {r}") for _, r in exc.errors)
     config = _merge(config, data)
     if case_over:
         errors.extend(_apply_overrides(config, case_over))
@@ -124,12 +122,7 @@ def load_study(path: str | os.PathLike, overrides: Mapping[str, Any] | None = No
     :class:`ConfigError` whose keys say where (``study.models.rigid: oscillator.masses: ...``).
     """
     source = os.fspath(path)
-    try:
-        data, text = read_toml(source)
-    except OSError as exc:
-        raise ConfigError([(source, f"cannot read file: {exc.strerror or exc}")], source) from None
-    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
-        raise ConfigError([(source, f"invalid TOML: {exc}")], source) from None
+    data, text = read_toml(source)
 
     errors: list[tuple[str, str]] = []
     study_raw = data.pop("study", None)
@@ -188,6 +181,18 @@ def load_study(path: str | os.PathLike, overrides: Mapping[str, Any] | None = No
                                                             "section.key (or use a nested table)"))
         models[name] = {"overrides": flat, "note": note}
 
+    # A --set of a key the study itself sets per case would be silently replaced.
+    swept = {params["speed_key"]: "study.speeds_kmh", params["seed_key"]: "study.seeds"}
+    for name, spec in models.items():
+        for key in spec["overrides"]:
+            swept.setdefault(key, f"[study.model.{name}]")
+    for key in case_over:
+        group = _alternatives(key)
+        hit = next((swept[k] for k in group if k and k in swept), None)
+        if hit:
+            errors.append((key, f"set per case by the study ({hit}), so an override of the "
+                                f"base config would be ignored; change {hit} instead"))
+
     base, base_text = base_config(os.path.dirname(os.path.abspath(source)), params["base"],
                                   "study", data, case_over, errors)
     if errors:
@@ -213,6 +218,7 @@ def load_study(path: str | os.PathLike, overrides: Mapping[str, Any] | None = No
                     over[params["seed_key"]] = seed
                 try:
                     cfg = _case_config(base, over, params, speed, seed, f"{source} [{cid}]")
+                    check_resources(cfg)  # what `pcsim run` refuses, the study refuses
                 except ConfigError as exc:
                     errors.extend((f"{cid}: {k}", r) for k, r in exc.errors)
                     continue
@@ -221,6 +227,17 @@ def load_study(path: str | os.PathLike, overrides: Mapping[str, Any] | None = No
         raise ConfigError(errors, source)
     return Study(params=params, models=models, base=base, cases=cases, source=source,
                  text=text, base_text=base_text, model_configs=model_configs)
+
+
+def _alternatives(key: str) -> tuple[str, ...]:
+    """``key`` and its alternative spellings (load.speed_kmh -> load.speed, load.speed_kmh)."""
+    from pcsim.config import SCHEMA
+
+    section, _, name = key.partition(".")
+    try:
+        return tuple(f"{section}.{n}" for n in SCHEMA.section(section).group(name))
+    except KeyError:
+        return (key,)
 
 
 def _case_config(base: dict, over: Mapping[str, Any], params: Mapping[str, Any],

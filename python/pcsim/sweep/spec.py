@@ -9,15 +9,15 @@ import json
 import math
 import numbers
 import os
-import tomllib
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import Any
 
 from pcsim.config import SCHEMA, Config, ConfigError, load_config_dict
-from pcsim.config.core import _apply_overrides
+from pcsim.config.core import apply_overrides as _apply_overrides
 from pcsim.config.schema import _unknown, format_value
 from pcsim.config.sweep import SWEEP_SCHEMA
+from pcsim.resources import check_resources
 from pcsim.study.spec import base_config, read_toml
 
 __all__ = ["SweepCase", "Sweep", "load_sweep", "case_hash", "expand_range"]
@@ -161,12 +161,7 @@ def load_sweep(path: str | os.PathLike, overrides: Mapping[str, Any] | None = No
     case (recorded in the catalog; the sweep goes on).
     """
     source = os.fspath(path)
-    try:
-        data, text = read_toml(source)
-    except OSError as exc:
-        raise ConfigError([(source, f"cannot read file: {exc.strerror or exc}")], source) from None
-    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
-        raise ConfigError([(source, f"invalid TOML: {exc}")], source) from None
+    data, text = read_toml(source)
 
     errors: list[tuple[str, str]] = []
     raw = data.pop("sweep", None)
@@ -288,6 +283,20 @@ def load_sweep(path: str | os.PathLike, overrides: Mapping[str, Any] | None = No
         raise ConfigError([("sweep", f"{len(combos) * len(seeds)} cases, more than "
                                      f"sweep.max_cases ({params['max_cases']})")], source)
 
+    # A --set of a key the sweep itself sets per case would be silently replaced.
+    swept = set(keys) | ({seed_key} if seed_key and params["seeds"] else set())
+    for key in case_over:
+        section, _, name = key.partition(".")
+        try:
+            group = {f"{section}.{n}" for n in SCHEMA.section(section).group(name)}
+        except KeyError:
+            group = {key}
+        hit = sorted(group & swept)
+        if hit:
+            errors.append((key, f"swept by the sweep ({hit[0]} in sweep.axes, sweep.case or "
+                                "sweep.seeds), so an override of the base config would be "
+                                "ignored; change the sweep instead"))
+
     base, base_text = base_config(os.path.dirname(os.path.abspath(os.fspath(path))),
                                   params["base"], "sweep", data, case_over, errors)
     if errors:
@@ -303,6 +312,7 @@ def load_sweep(path: str | os.PathLike, overrides: Mapping[str, Any] | None = No
             _apply_overrides(data_c, over)
             try:
                 cfg, err = load_config_dict(data_c, source=f"{source} [{cid}]"), ""
+                check_resources(cfg)  # what `pcsim run` refuses is an invalid case here
             except ConfigError as exc:
                 cfg, err = None, "invalid configuration: " + "; ".join(
                     f"{k}: {r}" for k, r in exc.errors)
