@@ -289,6 +289,7 @@ def _stop_workers(pool: cf.ProcessPoolExecutor, futures: dict, interrupt: bool) 
         running = [f for f in futures if not f.done()]
         if running:
             cf.wait(running, timeout=_STOP_GRACE_S)
+    stopped = {p.pid for p in procs if p.is_alive()}
     for p in procs:
         if p.is_alive():
             p.terminate()
@@ -298,6 +299,23 @@ def _stop_workers(pool: cf.ProcessPoolExecutor, futures: dict, interrupt: bool) 
         if p.is_alive():
             p.kill()
             p.join(timeout=1.0)
+    if interrupt:  # cases whose worker was stopped before they wrote their final summary
+        for fut, spec in futures.items():
+            if not fut.done() or fut.cancelled():
+                _mark_interrupted(spec["out_dir"], stopped)
+
+
+def _mark_interrupted(case_dir: str, pids: set[int]) -> None:
+    from pcsim.io import read_summary, write_summary
+
+    path = os.path.join(case_dir, SUMMARY)
+    with contextlib.suppress(OSError, ValueError, KeyError):
+        summary = read_summary(path)
+        if summary["status"] == "running" and summary.get("pid") in pids:
+            summary.update(status="interrupted", message=(
+                "interrupted (Ctrl-C) before the case could write its results: its worker "
+                "was stopped; the same command runs it again"))
+            write_summary(path, summary)
 
 
 def _local(specs: list[dict], workers: int, evaluate: Any,

@@ -59,7 +59,7 @@ def _version() -> str:
 
 def _text(path: str) -> str:
     """A path as UTF-8-safe text (undecodable bytes escaped), for the result files."""
-    return os.fsdecode(path).encode("utf-8", "backslashreplace").decode("utf-8")
+    return os.fsdecode(path).encode("utf-8", "surrogateescape").decode("utf-8", "backslashreplace")
 
 
 def _contact_statistics(t: Any, signals: dict) -> tuple[dict | None, str | None]:
@@ -134,7 +134,14 @@ def run_to_directory(cfg: Config, out: str, *, config_path: str, overrides: Any 
     write_summary(summary_path, summary)
     if os.path.lexists(results_path):
         os.remove(results_path)
+    try:
+        return _run(cfg, summary, results_path, progress, finish)
+    except KeyboardInterrupt:  # outside the solve (set-up, writing): no results kept
+        return finish("interrupted", "interrupted before the run could write its results")
 
+
+def _run(cfg: Config, summary: dict, results_path: str, progress: Any,
+         finish: Callable[..., RunRecord]) -> RunRecord:
     try:
         # Lazy: the compiled core is only needed (and only loaded) to run.
         from pcsim.model import simulate

@@ -13,8 +13,8 @@ from typing import Any
 __all__ = ["MIN_STATISTICS_SAMPLES", "config_warnings"]
 
 # Fewer samples than this in the summary's statistics window give statistics (SD, min,
-# max) and spectra that mean little: 100 samples resolve an SD to about 10 % (1/sqrt(2n)).
-MIN_STATISTICS_SAMPLES = 100
+# max) and spectra that mean little: 50 samples resolve an SD to about 10 % (1/sqrt(2n)).
+MIN_STATISTICS_SAMPLES = 50
 SKIP_FRACTION = 0.1  # as pcsim.run: the start-up share left out of the summary statistics
 
 

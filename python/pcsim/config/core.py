@@ -26,6 +26,11 @@ MAX_CONFIG_BYTES = 4 * 2**20
 MAX_NESTING = 10
 
 
+def _text(path: str) -> str:
+    """A file name as UTF-8-safe text: undecodable bytes (surrogate escapes) as \\xff."""
+    return path.encode("utf-8", "surrogateescape").decode("utf-8", "backslashreplace")
+
+
 def _depth(value: Any, level: int = 0) -> tuple[int, str]:
     """Nesting depth of parsed TOML and the dotted path of its deepest point."""
     if level > MAX_NESTING:
@@ -168,7 +173,7 @@ class Config:
             if unit != "-":
                 comments[key] = unit
         header = ("pcsim configuration, fully resolved (all defaults filled in)\n"
-                  f"source: {self.source}")
+                  f"source: {_text(self.source)}")
         return dumps(self.to_dict(), header=header, comments=comments)
 
     # -- derivation -----------------------------------------------------------

@@ -31,7 +31,7 @@ class OutputDirError(ValueError):
 
 def _display(path: str) -> str:
     # A path with undecodable bytes (surrogate escapes) printed without crashing.
-    return os.fsdecode(path).encode("utf-8", "backslashreplace").decode("utf-8")
+    return os.fsdecode(path).encode("utf-8", "surrogateescape").decode("utf-8", "backslashreplace")
 
 
 def existing_outputs(out: str, names: tuple[str, ...] = ALL_FILES) -> list[str]:
