@@ -325,7 +325,7 @@ def test_memory_error_in_cli_is_reported_without_traceback(monkeypatch, tmp_path
 @pytest.mark.parametrize("overrides, key", [
     ({"busbar.n_spans": 1, "busbar.elements_per_span": 1, "busbar.left_end": "clamped",
       "busbar.right_end": "clamped"}, "busbar.elements_per_span"),
-    ({"busbar.span_length": 5e-324}, "busbar.elements_per_span"),
+    ({"busbar.span_length": 5e-324}, "busbar.span_length"),  # subnormal: refused as such
     ({"busbar.span_length": 1e308, "busbar.n_spans": 10}, "busbar.span_length"),
     ({"solver.max_step": 1e-300}, "solver.max_step"),
     ({"solver.initial_step": 5e-324}, "solver.initial_step"),
