@@ -420,7 +420,9 @@ def _tube(link, d, w, basis):
 
 
 def _check_pantograph(v: Values) -> Errors:
-    """The linkage must be a proper four-bar and parallelogram, tubes not solid beyond."""
+    """The linkage must be a proper four-bar and parallelogram, tubes not solid beyond; every
+    point within 1.5 m of the pivot A and every length at most 1.5 m (plausibility: a side
+    collector reaches about 0.5 m)."""
     import numpy as np
     for link in ("lower_frame", "upper_frame", "support_rod", "steady_rod"):
         d, w = v[f"pantograph.{link}_diameter"], v[f"pantograph.{link}_wall"]
@@ -437,7 +439,7 @@ def _check_pantograph(v: Values) -> Errors:
     # Plausibility: a side collector reaches about 0.5 m; points beyond MAX_PANTOGRAPH_REACH
     # are typing errors (knee = [10, 10] calibrated a 442 kN spring preload, "ok").
     for name in _PANTOGRAPH_POINTS:
-        r = float(np.linalg.norm(v[f"pantograph.{name}"]))
+        r = math.hypot(*v[f"pantograph.{name}"])  # no overflow warning for 1e300
         if r > MAX_PANTOGRAPH_REACH:
             yield (f"pantograph.{name}", f"is {r:.3g} m from the pivot A; a pantograph point "
                                          f"must lie within {MAX_PANTOGRAPH_REACH:g} m of it "
