@@ -22,7 +22,7 @@ def main() -> int:
     rows = []
     for v in (20, 40, 60, 80):
         out = os.path.join(args.out, f"v{v:02d}")
-        code = pcsim_main(["run", args.config, "--out", out, "--quiet",
+        code = pcsim_main(["run", args.config, "--out", out, "--quiet", "--overwrite",
                            "--set", f"load.speed_kmh={v}.0"])
         s = read_summary(os.path.join(out, "summary.json"))
         cf = s.get("contact_force") or {}
