@@ -23,7 +23,6 @@ from __future__ import annotations
 import concurrent.futures as cf
 import contextlib
 import json
-import math
 import multiprocessing as mp
 import os
 import queue as _queue
@@ -420,13 +419,14 @@ def run_cases(specs: list[dict], backend: Local | Dask, *,
     """
     total = len(specs)
     fractions: dict[str, float] = {}
-    todo = []
+    todo, done = [], []
     for s in specs:
-        done = case_done(s["out_dir"], s["values"], s["params"])
-        if done is None:
+        summary = case_done(s["out_dir"], s["values"], s["params"])
+        if summary is None:
             todo.append(s)
             fractions[s["id"]] = 0.0
         else:
+            done.append(CaseResult(s, summary, False))
             fractions[s["id"]] = 1.0
     n_final = [total - len(todo)]
 
@@ -440,9 +440,7 @@ def run_cases(specs: list[dict], backend: Local | Dask, *,
             fractions[cid] = min(frac, 0.999)
         report()
 
-    for s in specs:
-        if fractions[s["id"]] == 1.0:
-            yield CaseResult(s, case_done(s["out_dir"], s["values"], s["params"]), False)
+    yield from done
     report()
     if not todo:
         return
@@ -465,7 +463,3 @@ def run_cases(specs: list[dict], backend: Local | Dask, *,
             if main:
                 signal.signal(signal.SIGINT, old)
 
-
-def metric_value(summary: dict, key: str) -> float:
-    v = (summary.get("case") or {}).get("metrics", {}).get(key)
-    return math.nan if v is None else v

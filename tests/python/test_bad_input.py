@@ -137,6 +137,8 @@ BAD = [
     ("--scheduler port 99999", "scheduler", "tcp://127.0.0.1:99999", 2, "must be 1 to 65535"),
     ("--scheduler without port", "scheduler", "tcp://127.0.0.1", 2, "has no port"),
     ("--scheduler empty", "scheduler", "", 2, "not a scheduler address"),
+    ("study --scheduler malformed", "study", (STUDY, "--scheduler", "tcp://a:b:c"), 2,
+     "--scheduler: 'tcp://a:b:c' is not a scheduler address"),
 ]
 
 

@@ -298,6 +298,9 @@ probes = []
         workers = {s["pid"] for s in statuses(out).values() if s["status"] == "running"}
         t0 = time.monotonic()
         p.send_signal(signal.SIGINT)  # the client only: it must stop its workers itself
+        time.sleep(0.3)
+        with contextlib.suppress(ProcessLookupError):
+            p.send_signal(signal.SIGINT)  # an impatient second Ctrl-C: still no traceback
         _, err = p.communicate(timeout=30)
         took = time.monotonic() - t0
     finally:
@@ -338,3 +341,24 @@ probes = []
     st = statuses(out)
     assert len(st) == 6 and all(s["status"] == "ok" and s["case"]["complete"]
                                 for s in st.values())
+
+
+def test_study_on_a_dask_scheduler_matches_local_processes(reference_study, tmp_path):
+    distributed = pytest.importorskip("distributed")
+    path, ref = reference_study
+    short = tmp_path / "study.toml"
+    short.write_text(path.read_text().replace("seeds = [1, 2, 3, 4, 5, 6, 7, 8, 9, 10]",
+                                              "seeds = [1, 2]"))
+    out = tmp_path / "out"
+    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
+                                  dashboard_address=None, host="127.0.0.1") as cluster:
+        p = pcsim("study", short, "--out", out, "--quiet", "--scheduler",
+                  cluster.scheduler_address)
+        assert p.returncode == 0, p.stderr
+        with distributed.Client(cluster) as client:
+            worker_pids = set(client.run(os.getpid).values())
+    pids = {s["pid"] for s in statuses(out).values()}
+    assert len(pids) >= 1 and pids <= worker_pids
+    mine = {r["id"]: r for r in _strip_timing(read_csv(out / "cases.csv"))}
+    theirs = {r["id"]: r for r in _strip_timing(read_csv(ref / "cases.csv"))}
+    assert mine and all(mine[k] == theirs[k] for k in mine)
