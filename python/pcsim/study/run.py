@@ -12,11 +12,25 @@ from typing import Any, Callable
 from pcsim.cases import Dask, Local, case_spec, run_cases
 from pcsim.io import to_json_compatible, write_summary
 from pcsim.io.outdir import claim_output
-from pcsim.sweep.worker import evaluate_case_dir
 
 from .spec import Study, load_study
 
-__all__ = ["fingerprint", "run_study"]
+__all__ = ["evaluate_case_dir", "fingerprint", "run_study"]
+
+
+def evaluate_case_dir(case_dir: str, params: dict, section: str = "study") -> tuple[dict, str]:
+    """Metrics of a finished case (evaluation keys ``params``, named ``section.*`` in
+    messages), or ({}, why not): the evaluation hook studies and sweeps hand to the case
+    engine, run where the case ran (a local process or a Dask worker)."""
+    from .evaluate import case_metrics, read_case
+
+    try:
+        t, signals, _ = read_case(os.path.join(case_dir, "results.nc"))
+        m = case_metrics(t, signals, params, section)
+    except (OSError, ValueError, KeyError) as exc:
+        return {}, f"evaluation failed: {exc}"
+    m.pop("spectrum", None)
+    return m, ""
 
 
 def _version() -> str:

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import functools
 import hashlib
 import json
 import math
@@ -15,9 +16,12 @@ from pcsim.io import to_json_compatible, write_summary
 from pcsim.io.outdir import claim_output
 from pcsim.study.evaluate import PEAK_KEYS, STAT_KEYS
 from pcsim.study.report import write_csv
+from pcsim.study.run import evaluate_case_dir
 
 from .spec import Sweep, SweepCase, load_sweep
-from .worker import evaluate_case_dir
+
+# The case evaluation, run where each case runs; a partial pickles by reference (Dask).
+_evaluate = functools.partial(evaluate_case_dir, section="sweep")
 
 __all__ = ["run_sweep", "catalog_columns", "METRICS", "CATALOG"]
 
@@ -126,7 +130,7 @@ def run_sweep(sweep: Sweep | str, out: str, *, workers: int | None = None,
         return rows
 
     n_run, n_before, last, state = 0, 0, time.monotonic(), "finished"
-    results = run_cases(specs, backend, evaluate=evaluate_case_dir, progress=progress)
+    results = run_cases(specs, backend, evaluate=_evaluate, progress=progress)
     write_catalog()
     try:
         for r in results:
