@@ -193,6 +193,7 @@ def _cmd_check(args: argparse.Namespace) -> int:
     cfg = _load_or_report(args, limits="run")  # what `run` would refuse, `check` refuses
     if cfg is None:
         return EXIT_USAGE
+    _print_warnings(config_warnings(cfg))
     sys.stdout.write(cfg.to_toml())
     return EXIT_OK
 

@@ -236,3 +236,29 @@ def test_sweep_case_over_the_memory_limit_is_an_invalid_case(tmp_path):
     s = load_sweep(path)
     bad = [c for c in s.cases if c.config is None]
     assert len(bad) == 4 and all("limits.max_memory_gb" in c.error for c in bad)
+
+
+def test_track_profile_estimate_bounds_the_measured_peak():
+    """The irregularity term of the memory estimate (track.dx = 1e-7 was killed by the OS at
+    24 GB, unestimated) against the peak Python allocation of the profiles it stands for."""
+    import tracemalloc
+
+    from pcsim.config import load_config_dict
+    from pcsim.model import track_profiles
+    from pcsim.resources import BYTES_PER_PROFILE_SAMPLE, estimate_memory
+
+    cfg = load_config_dict({"load": {"kind": "vehicle", "speed_kmh": 40.0},
+                            "simulation": {"t_end": 2.0}, "track": {"dx": 0.002}})
+    est = estimate_memory(cfg)
+    v = cfg.to_dict()
+    tracemalloc.start()
+    try:
+        profiles = track_profiles(v, 0.0, v["load"]["speed"] * 2.0 + 1.0)
+        peak = tracemalloc.get_traced_memory()[1]
+    finally:
+        tracemalloc.stop()
+    n = sum(p.values.size for p in profiles.values())
+    assert est.profile_samples == pytest.approx(n, rel=0.05)
+    # the Python side is half the per-sample figure (the core's copy is the other half)
+    assert peak <= 0.5 * BYTES_PER_PROFILE_SAMPLE * n * 1.2
+    assert est.profile_bytes >= peak
