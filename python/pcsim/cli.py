@@ -113,9 +113,9 @@ def _report_config_error(exc: ConfigError) -> None:
         print(f"  {line}", file=sys.stderr)
 
 
-def _print_warnings(warnings: list[tuple[str, str]], what: str = "") -> None:
+def _print_warnings(warnings: list[tuple[str, str]]) -> None:
     for key, message in warnings:
-        print(f"pcsim: warning{what}: {key}: {message}", file=sys.stderr)
+        print(f"pcsim: warning: {key}: {message}", file=sys.stderr)
 
 
 def _case_warnings(configs: list[Config]) -> list[tuple[str, str]]:

@@ -152,7 +152,8 @@ def check_resources(cfg: Any, source: str | None = None,
     v = _values(cfg)
     est = estimate_memory(cfg)
     if not include_output:
-        est = replace(est, output_samples=0.0, output_bytes=0.0)
+        est = replace(est, output_samples=0.0, output_bytes=0.0, profile_samples=0.0,
+                      profile_bytes=0.0)
     limit = float(v.get("limits", {}).get("max_memory_gb", 0.0))
     if limit > 0 and not est.total_bytes <= limit * GB:
         if est.profile_bytes >= max(est.model_bytes, est.output_bytes):
