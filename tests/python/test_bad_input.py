@@ -132,6 +132,10 @@ BAD = [
      "load.speed: swept by the sweep (load.speed_kmh"),
     ("sweep: base /dev/zero", "sweep", (SWEEP.replace(json.dumps(OSC), '"/dev/zero"'),), 2,
      "sweep.base: /dev/zero: larger than 4 MiB"),
+    ("--out empty", "out", "", 2, "--out: empty path"),
+    ("--out /dev/null", "out", "/dev/null", 2, "exists and is not a directory"),
+    ("--out under a file", "out", "/dev/null/x", 2, "cannot write there"),
+    ("--out in /proc", "out", "/proc/pcsim-out", 2, "cannot write there"),
     ("--scheduler with two ports", "scheduler", "tcp://10.0.0.5:8786:1", 2, "--scheduler"),
     ("--scheduler text", "scheduler", "not an address!", 2, "not a scheduler address"),
     ("--scheduler port 99999", "scheduler", "tcp://127.0.0.1:99999", 2, "must be 1 to 65535"),
@@ -154,7 +158,9 @@ def _case_file(tmp_path, kind, payload):
 
 
 @pytest.mark.parametrize("name, kind, payload, code, text", BAD, ids=[b[0] for b in BAD])
-def test_bad_input_is_refused_naming_the_key(name, kind, payload, code, text, tmp_path, capsys):
+def test_bad_input_is_refused_naming_the_key(name, kind, payload, code, text, tmp_path, capsys,
+                                            monkeypatch):
+    monkeypatch.chdir(tmp_path)  # --out "" would mean here
     out = tmp_path / "out"
     if kind in ("study", "sweep"):
         path = tmp_path / f"{kind}.toml"
@@ -165,6 +171,9 @@ def test_bad_input_is_refused_naming_the_key(name, kind, payload, code, text, tm
             path.write_text(payload[0])
             extra = list(payload[1:])
         argv = [kind, str(path), "--out", str(out), "--quiet", *extra]
+    elif kind == "out":
+        argv = ["run", _case_file(tmp_path, "case", ""), "--out", payload]
+        out = tmp_path / "none"  # nothing may appear in tmp_path but the case file
     elif kind == "scheduler":
         path = tmp_path / "sweep.toml"
         path.write_text(SWEEP)
@@ -180,6 +189,7 @@ def test_bad_input_is_refused_naming_the_key(name, kind, payload, code, text, tm
     assert "Traceback" not in err
     if code:
         assert not out.exists()  # nothing written
+        assert not (tmp_path / "summary.json").exists()
 
 
 def test_config_loader_reports_bom_free_text(tmp_path):

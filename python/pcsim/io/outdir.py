@@ -45,6 +45,8 @@ def prepare_output_dir(out: str) -> str:
     Raises :class:`OutputDirError` naming ``--out`` when the path is not UTF-8 text, is not
     a directory, or cannot be created or written to.
     """
+    if not os.fspath(out):  # "" would silently mean the current directory
+        raise OutputDirError("--out: empty path; name the output directory")
     try:
         os.fsdecode(out).encode("utf-8")
     except UnicodeEncodeError:
