@@ -6,7 +6,8 @@
   (:func:`write_summary`, :func:`read_summary`).
 
 Both are written atomically (temporary file in the same directory, then
-``os.replace``).
+``os.replace``).  :mod:`pcsim.io.outdir` checks an output directory before a run
+(writable, UTF-8 path, not holding other results).
 """
 
 from .results import STATUSES, read_results, write_results
