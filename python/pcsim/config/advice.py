@@ -15,7 +15,9 @@ __all__ = ["MIN_STATISTICS_SAMPLES", "config_warnings"]
 # Fewer samples than this in the summary's statistics window give statistics (SD, min,
 # max) and spectra that mean little: 50 samples resolve an SD to about 10 % (1/sqrt(2n)).
 MIN_STATISTICS_SAMPLES = 50
-SKIP_FRACTION = 0.1  # as pcsim.run: the start-up share left out of the summary statistics
+# A rough share of the run outside the statistics: the summary is evaluated over a busbar
+# section by position ([evaluation]), so this is only a heuristic bound, not that section.
+SKIP_FRACTION = 0.1
 
 
 def config_warnings(cfg: Any) -> list[tuple[str, str]]:
