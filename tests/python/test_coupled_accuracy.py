@@ -1,8 +1,10 @@
 """Integration accuracy of the coupled car + pantograph + busbar model at the automatic solver
 settings (BDF order <= 2, atol 1e-9 for multibody models; see solver.max_order and
 solver.atol in docs/config.md), against a tight reference (BDF order 5, rtol 1e-8,
-atol 1e-10): the contact-force SD and history agree; and atol 1e-8 with BDF2 is measurably
-off (the reason the automatic atol is tighter for these models)."""
+atol 1e-10): the contact-force SD and history agree. (An assertion that atol 1e-8 must be
+more than 2 % off was removed: it measured one realisation of the track, 3 % off with the RMS
+norm and 1.4 % with the block norm before the calibration was placed on the run's own track,
+and it fails whenever the model gets more accurate, issue 18.)"""
 
 import numpy as np
 
@@ -25,9 +27,3 @@ def test_automatic_settings_against_a_tight_reference():
     # measured: 0.32 % and 0.056 N with the default block norm (0.66 %, 0.117 N with 'rms')
     assert abs(auto.std() / ref.std() - 1) < 1e-2, (auto.std(), ref.std())
     assert np.abs(auto - ref).max() < 0.2  # N, against an SD of about 2 N
-    loose = run({"atol": 1e-8, "error_norm": "rms"})
-    assert abs(loose.std() / ref.std() - 1) > 2e-2  # 3 % measured: why it is 1e-9
-    # with the block norm (issue 14) 1e-8 is closer, 1.4 % measured, but still outside the 1 %
-    # that the automatic settings meet
-    loose = run({"atol": 1e-8})
-    assert abs(loose.std() / ref.std() - 1) > 1e-2
