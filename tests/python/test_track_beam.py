@@ -160,7 +160,8 @@ def test_busbar_fixed_in_space_reproduces_the_earlier_model():
     its contact force equals the stored one of that version (tests/python/data) far inside
     either's accuracy. The calibration now places the car on the run's own track at every
     position and the profiles start 1 m further back, so the preload differs at the
-    calibration's tolerance and the steps differ: measured max 0.005 N sample by sample,
+    calibration's tolerance and the steps differ (run with that version's solver settings,
+    the RMS error norm and IDA's Jacobian reuse): measured max 0.005 N sample by sample,
     where the run's own error against a converged one (rtol 1e-8, atol 1e-11) is 0.06 N;
     mean 4e-8 and SD 1e-5 relative. Bounds: 0.02 N, 1e-6 and 1e-4."""
     ref = np.loadtxt(os.path.join(HERE, "data", "regression_fixed_busbar.csv"), delimiter=",")
@@ -168,7 +169,9 @@ def test_busbar_fixed_in_space_reproduces_the_earlier_model():
         "load.speed_kmh": 60.0, "simulation.t_end": 2.0, "track.spectrum": "none",
         "track.span_lateral": 0.002, "track.span_sag": 0.002, "track.joint_step": 0.001,
         "track_beam.busbar_mounting": "fixed"})
-    res = M.simulate(cfg)
+    opts = M.solver_options(cfg)  # that version's solver: IDA's RMS norm, its Jacobian reuse
+    opts.error_norm, opts.delta_cj_setup = "rms", 0.25
+    res = M.simulate(cfg, options=opts)
     assert res.ok, res.message
     f = res.signals["contact_force"][::5]
     assert f.size == ref.shape[0]
