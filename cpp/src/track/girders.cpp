@@ -7,14 +7,6 @@
 
 namespace pcsim {
 
-namespace {
-std::string fmt(double v) {
-  std::ostringstream s;
-  s << v;
-  return s.str();
-}
-}  // namespace
-
 GirderCoupling::GirderCoupling(std::string name, std::vector<const Busbar*> vertical,
                                std::vector<const Busbar*> lateral, mb::MultibodySystem& mbs,
                                std::vector<GirderTire> tires, const Busbar* busbar)
@@ -61,11 +53,14 @@ GirderCoupling::GirderCoupling(std::string name, std::vector<const Busbar*> vert
       Bracket b{};
       b.v = busbar_->y_index(2 * node), b.theta = busbar_->y_index(2 * node + 1);
       b.rv = busbar_->v_index(2 * node), b.rt = busbar_->v_index(2 * node + 1);
-      if (b.v < 0 || b.theta < 0)
+      if (b.v < 0 || b.theta < 0) {
+        std::ostringstream x;
+        x << sp.x;
         throw std::invalid_argument(
-            "girders: the busbar's support at x = " + fmt(sp.x) +
+            "girders: the busbar's support at x = " + x.str() +
             " m is fixed (rigid support or pinned/clamped end): on flexible girders its "
             "supports must be elastic and its ends free");
+      }
       if (!locate(1, sp.x, b.at)) continue;  // beyond the girders: bracket fixed in space
       b.k = sp.stiffness, b.c = sp.damping, b.kr = sp.rotational_stiffness;
       b.yb = bp.brackets.value(sp.x), b.slope = bp.brackets.slope(sp.x);
@@ -100,16 +95,19 @@ bool GirderCoupling::on_girder(size_t i, int p, double t, Where& w) const {
   return true;
 }
 
+double GirderCoupling::next_crossing(size_t i) const {
+  const auto& tc = tires_[i];
+  const auto& plane = girders_[tc.plane];
+  const int k = current_[i];
+  if (!(tc.speed > 0) || k >= static_cast<int>(plane.size())) return HUGE_VAL;
+  const double x_next = k < 0 ? plane.front()->x_begin() : plane[k]->x_end();
+  return (x_next - tc.x0) / tc.speed;
+}
+
 double GirderCoupling::next_event_time(double t) const {
   double te = HUGE_VAL;
   for (size_t i = 0; i < tires_.size(); ++i) {
-    const auto& tc = tires_[i];
-    if (!(tc.speed > 0)) continue;
-    const auto& plane = girders_[tc.plane];
-    const int k = current_[i];
-    if (k >= static_cast<int>(plane.size())) continue;
-    const double x_next = k < 0 ? plane.front()->x_begin() : plane[k]->x_end();
-    const double ti = (x_next - tc.x0) / tc.speed;
+    const double ti = next_crossing(i);
     if (ti > t) te = std::min(te, ti);
   }
   return te;
@@ -117,15 +115,8 @@ double GirderCoupling::next_event_time(double t) const {
 
 void GirderCoupling::apply_event(double t, double*, double*) {
   const double tol = 1e-12 * std::max(1.0, std::abs(t));
-  for (size_t i = 0; i < tires_.size(); ++i) {
-    const auto& tc = tires_[i];
-    if (!(tc.speed > 0)) continue;
-    const auto& plane = girders_[tc.plane];
-    const int k = current_[i];
-    if (k >= static_cast<int>(plane.size())) continue;
-    const double x_next = k < 0 ? plane.front()->x_begin() : plane[k]->x_end();
-    if ((x_next - tc.x0) / tc.speed <= t + tol) current_[i] = k + 1;
-  }
+  for (size_t i = 0; i < tires_.size(); ++i)
+    if (next_crossing(i) <= t + tol) current_[i]++;
 }
 
 void GirderCoupling::differential_ids(double* id) const {

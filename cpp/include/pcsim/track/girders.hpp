@@ -65,6 +65,7 @@ class GirderCoupling : public Component {
   // the girder tire i is on (index in its plane, -1: before the first, n: after the last),
   // kept until its crossing event, so that the residual is continuous between events
   bool on_girder(size_t i, int plane, double t, Where& w) const;
+  double next_crossing(size_t i) const;  // time tire i leaves its girder (infinity: never)
   std::vector<int> current_;
   std::array<std::vector<const Busbar*>, 2> girders_;
   const mb::MultibodySystem& mbs_;
