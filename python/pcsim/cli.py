@@ -375,6 +375,50 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
     return code
 
 
+def _cmd_identify(args: argparse.Namespace) -> int:
+    from pcsim.identify import load_identification, run_identification
+
+    try:
+        ident = load_identification(args.config)
+    except ConfigError as exc:
+        _report_config_error(exc)
+        return EXIT_USAGE
+    if args.workers is not None and args.workers < 1:
+        print(f"pcsim: --workers: must be >= 1, got {args.workers}", file=sys.stderr)
+        return EXIT_USAGE
+    if not _check_scheduler(args.scheduler):
+        return EXIT_USAGE
+    out = _prepare_out(args.out, "identify", args.overwrite)
+    if out is None:
+        return EXIT_USAGE
+    bar = ProgressBar(enabled=not args.quiet and (args.progress or sys.stderr.isatty()))
+
+    def log(text: str) -> None:
+        if not args.quiet:
+            bar.close()
+            print(f"pcsim identify: {text}", file=sys.stderr)
+
+    try:
+        res, code = _run_batch("identification", bar, lambda: run_identification(
+            ident, out, workers=args.workers, scheduler=args.scheduler,
+            overwrite=args.overwrite, log=log,
+            progress=lambda frac, text: bar.update(0.0, frac, text)))
+    except RuntimeError as exc:  # no parameter set ran at every target
+        bar.close()
+        print(f"pcsim: identification failed: {exc} (see {out}/identify.json)", file=sys.stderr)
+        return EXIT_FAILED
+    if code is not None:
+        return code
+    if not args.quiet:
+        sm = res["summary"]
+        for k, v in sm["identified"].items():
+            fixed = "" if sm["fixed_by_data"][k] else "  (not fixed by the targets)"
+            print(f"{k} = {v:.6g} +- {sm['se'][k]:.3g}{fixed}")
+        print(f"\npcsim: objective {sm['objective']:.4g}; wrote {os.path.join(args.out, 'report.md')} "
+              f"and the preset {os.path.join(args.out, 'identified.toml')}", file=sys.stderr)
+    return EXIT_FAILED if res["evaluator"].failures else EXIT_OK
+
+
 def _cmd_export(args: argparse.Namespace) -> int:
     from pcsim.io.export import export_run
 
@@ -514,6 +558,29 @@ def build_parser() -> argparse.ArgumentParser:
     splot.add_argument("--output", "-o", metavar="FILE",
                        help="image file (.png or .svg; default DIR/plots/METRIC_vs_PARAM.png)")
     splot.set_defaults(func=_cmd_sweep_plot)
+
+    ident = commands.add_parser(
+        "identify", help="fit free parameters to target statistics (runs the study's cases)",
+        description="Fit the free parameters of IDENT ([identify.parameters], with bounds) so "
+                    "that the cases of its study reproduce the targets: a space-filling design, "
+                    "surrogate rounds of a global optimizer, sensitivities, identifiability, "
+                    "cross-validation; writes OUT/report.md, the tables, plots and the "
+                    "identified preset OUT/identified.toml. Every run is a study case under "
+                    "OUT/cases/; the same command resumes. Exit codes: 0 ok, 1 a case failed, "
+                    "2 bad configuration or OUT, 130 interrupted.")
+    ident.add_argument("config", metavar="IDENT", help="identification file (TOML)")
+    ident.add_argument("--out", "-o", metavar="DIR", required=True, help="output directory")
+    ident.add_argument("--workers", "-j", type=int, metavar="N",
+                       help="parallel processes (default: identify.workers)")
+    ident.add_argument("--scheduler", metavar="ADDRESS",
+                       help="run the cases on this Dask distributed scheduler")
+    ident.add_argument("--overwrite", action="store_true",
+                       help="replace what OUT holds of another identification or run")
+    ident.add_argument("--quiet", "-q", action="store_true",
+                       help="no progress bar or log (errors are still shown)")
+    ident.add_argument("--progress", action="store_true",
+                       help="show the progress bar even when stderr is not a terminal")
+    ident.set_defaults(func=_cmd_identify)
 
     export = commands.add_parser(
         "export", help="write a run's results as CSV (units in the headers) or MATLAB .mat",

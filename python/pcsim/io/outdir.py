@@ -16,13 +16,15 @@ import os
 from ._atomic import atomic_path
 
 __all__ = ["OutputDirError", "claim_output", "existing_outputs", "prepare_output_dir", "RUN_FILES",
-           "STUDY_FILES", "SWEEP_FILES", "ALL_FILES"]
+           "STUDY_FILES", "SWEEP_FILES", "IDENTIFY_FILES", "ALL_FILES"]
 
 # What each command writes at the top of its --out (cases/ holds one directory per case).
 RUN_FILES = ("summary.json", "results.nc")
 STUDY_FILES = ("study.json", "summary.csv", "cases.csv", "report.md", "plots", "cases")
 SWEEP_FILES = ("sweep.json", "catalog.csv", "plots", "cases")
-ALL_FILES = tuple(dict.fromkeys(RUN_FILES + STUDY_FILES + SWEEP_FILES))
+IDENTIFY_FILES = ("identify.json", "parameters.csv", "targets.csv", "report.md", "plots",
+                  "cases")
+ALL_FILES = tuple(dict.fromkeys(RUN_FILES + STUDY_FILES + SWEEP_FILES + IDENTIFY_FILES))
 
 
 class OutputDirError(ValueError):
@@ -70,7 +72,7 @@ def prepare_output_dir(out: str) -> str:
     return path
 
 
-_MARKER = {"study": "study.json", "sweep": "sweep.json"}
+_MARKER = {"study": "study.json", "sweep": "sweep.json", "identify": "identify.json"}
 
 
 def claim_output(out: str, kind: str, fingerprint: str | None = None,
