@@ -401,7 +401,7 @@ def _cmd_identify(args: argparse.Namespace) -> int:
     try:
         res, code = _run_batch("identification", bar, lambda: run_identification(
             ident, out, workers=args.workers, scheduler=args.scheduler,
-            overwrite=args.overwrite, log=log,
+            overwrite=args.overwrite, log=log, preset=args.preset,
             progress=lambda frac, text: bar.update(0.0, frac, text)))
     except RuntimeError as exc:  # no parameter set ran at every target
         bar.close()
@@ -415,7 +415,8 @@ def _cmd_identify(args: argparse.Namespace) -> int:
             fixed = "" if sm["fixed_by_data"][k] else "  (not fixed by the targets)"
             print(f"{k} = {v:.6g} +- {sm['se'][k]:.3g}{fixed}")
         print(f"\npcsim: objective {sm['objective']:.4g}; wrote {os.path.join(args.out, 'report.md')} "
-              f"and the preset {os.path.join(args.out, 'identified.toml')}", file=sys.stderr)
+              f"and the preset {args.preset or os.path.join(args.out, 'identified.toml')}",
+              file=sys.stderr)
     return EXIT_FAILED if res["evaluator"].failures else EXIT_OK
 
 
@@ -576,6 +577,9 @@ def build_parser() -> argparse.ArgumentParser:
                        help="run the cases on this Dask distributed scheduler")
     ident.add_argument("--overwrite", action="store_true",
                        help="replace what OUT holds of another identification or run")
+    ident.add_argument("--preset", metavar="FILE",
+                       help="also write the identified preset (a study file) to FILE, its "
+                            "paths relative to FILE (OUT/identified.toml is always written)")
     ident.add_argument("--quiet", "-q", action="store_true",
                        help="no progress bar or log (errors are still shown)")
     ident.add_argument("--progress", action="store_true",

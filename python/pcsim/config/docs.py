@@ -15,6 +15,7 @@ import os
 from .parameters import SCHEMA
 from .schema import Param, Schema, Section
 from .study import STUDY_SCHEMA
+from .identify import IDENTIFY_SCHEMA
 from .sweep import SWEEP_SCHEMA
 from .toml_writer import format_toml_value
 
@@ -121,10 +122,32 @@ case-config checks is an `invalid` case in the catalog. The evaluation keys are 
 """
 
 
+_IDENTIFY_INTRO = """\
+# Identification (`pcsim identify`)
+
+An identification file holds an `[identify]` table (below) naming a study file
+(`identify.study`: its base config, models and speeds are what every parameter set runs),
+the free parameters, one table each (`[identify.parameters."pantograph.head_mass"]` with
+`lower`, `upper`, `basis` -- what the bounds rest on, required -- and optionally
+`scale = "log"` and `models = ["rigid-flexible"]`, the models it applies to; default all),
+and the targets: `[[identify.target]]` tables (`model`, `speed_kmh`, `metric` -- one of the
+evaluation's indices: mean, std, max, min, stat_max, stat_min, loss_percent, ...,
+low_peak_hz, mid_peak_hz, ... --, `value`, `sigma` > 0 in the metric's unit, `basis`), a CSV
+table with the same columns (`identify.targets_file`), and/or `[[identify.measurement]]`
+tables (`file`: a measured run, CSV with a `t` column and signal columns, or a pcsim
+results.nc; `model`, `speed_kmh`, `metrics` and one `sigma` per metric), which the study's
+evaluation turns into targets. A bound is checked against its parameter's validity, a target
+against the metrics the evaluation produces; every problem is reported, naming its key,
+before anything runs. See `examples/identify_paper.toml`.
+"""
+
+
 def config_reference_markdown(schema: Schema = SCHEMA,
                               study_schema: Schema | None = STUDY_SCHEMA,
-                              sweep_schema: Schema | None = SWEEP_SCHEMA) -> str:
-    """The complete configuration reference as Markdown text (case, study and sweep configs)."""
+                              sweep_schema: Schema | None = SWEEP_SCHEMA,
+                              identify_schema: Schema | None = IDENTIFY_SCHEMA) -> str:
+    """The complete configuration reference as Markdown text (case, study, sweep and
+    identification files)."""
     lines = [
         "# Configuration reference",
         "",
@@ -143,6 +166,10 @@ def config_reference_markdown(schema: Schema = SCHEMA,
     if sweep_schema is not None:
         lines += [_SWEEP_INTRO]
         for section in sweep_schema.sections:
+            lines += _section_markdown(section)
+    if identify_schema is not None:
+        lines += [_IDENTIFY_INTRO]
+        for section in identify_schema.sections:
             lines += _section_markdown(section)
     return "\n".join(lines).rstrip("\n") + "\n"
 

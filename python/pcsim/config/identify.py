@@ -44,6 +44,12 @@ IDENTIFY = Section(
             "Irregularity seeds every parameter set is run on (common random numbers: the "
             "same seeds everywhere, so differences between parameter sets carry no seed "
             "noise). Default: the study's seeds.")),
+        Param("noise_seeds", list, "-", default=[], item=int, ge=0, doc=(
+            "Extra seeds run once, at the centre of the box, to estimate the seed spread of "
+            "every target's metric together with the fit seeds (the weights and the "
+            "uncertainty rest on it; with common random numbers more parameter sets add no "
+            "degrees of freedom, only more seeds do; the intervals use Student's t for "
+            "them). Default: none (the fit seeds' spread at the centre).")),
         Param("targets_file", str, "-", default="", pattern=_TEXT, pattern_text="be a path",
               doc=("A CSV table of targets (columns model, speed_kmh, metric, value, sigma, "
                    "basis), relative to this file; added to the [[identify.target]] tables. "
@@ -53,7 +59,7 @@ IDENTIFY = Section(
             "for one measured or published run, whose own realization scatters with the "
             "seed spread; 0 for a target that is an expectation. The weight of a target "
             "is 1 / (sigma^2 + s^2 (1/n_seeds + 1/target_runs)), s the seed spread of its "
-            "metric (pooled over the initial design).")),
+            "metric at the centre of the box (see noise_seeds).")),
         Param("initial_points", int, "-", default=0, ge=0, doc=(
             "Parameter sets of the initial space-filling design (Latin hypercube plus the "
             "centre of the box). Default 0: 4 x the number of parameters + 1.")),

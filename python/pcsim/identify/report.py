@@ -25,6 +25,8 @@ _UNITS = {"mean": "N", "std": "N", "max": "N", "min": "N", "stat_max": "N", "sta
 
 
 def _g(x: float, digits: int = 4) -> str:
+    if x is not None and math.isinf(x):
+        return "unbounded"
     return "nan" if x is None or not math.isfinite(x) else f"{x:.{digits}g}"
 
 
@@ -43,8 +45,8 @@ def _tables(result: dict) -> dict[str, list[dict]]:
     for j, p in enumerate(P):
         x, se = float(best.x[j]), float(ida["se"][j])
         params.append({"parameter": p.key, "unit": p.unit, "identified": x, "se": se,
-                       "ci95_low": max(p.lower, x - 1.96 * se),
-                       "ci95_high": min(p.upper, x + 1.96 * se),
+                       "ci95_low": max(p.lower, x - ida["t95"] * se),
+                       "ci95_high": min(p.upper, x + ida["t95"] * se),
                        "lower": p.lower, "upper": p.upper, "scale": p.scale,
                        "models": " ".join(p.models),
                        "fixed_by_data": "yes" if ida["fixed"][j] else "no",
@@ -133,6 +135,9 @@ def preset_text(result: dict, out_path: str) -> str:
         lines += [f"{k} = {format_toml_value(v)}" for k, v in entries.items()]
     for name in study.params["models"]:
         table = dict(study.models[name]["overrides"])
+        if table.get("pantograph.model_file"):  # relative to the study file: re-anchor it
+            table["pantograph.model_file"] = os.path.relpath(
+                os.path.join(ident.study_dir, table["pantograph.model_file"]), out_dir)
         for p in scoped:
             if name in p.models:
                 table[p.key] = value[p.key]
@@ -265,15 +270,18 @@ def _md_table(rows: list[dict], cols: list[str], fmt=None) -> list[str]:
     return lines
 
 
-def write_outputs(out: str, result: dict, plots: bool = True) -> dict[str, Any]:
+def write_outputs(out: str, result: dict, plots: bool = True,
+                  preset: str | None = None) -> dict[str, Any]:
     ident, s, best, ida = (result["ident"], result["search"], result["best"],
                            result["identifiability"])
     tabs = _tables(result)
     for name, rows in tabs.items():
         if rows:
             write_csv(os.path.join(out, f"{name}.csv"), rows, list(rows[0]))
-    preset = os.path.join(out, "identified.toml")
-    _write_text(preset, preset_text(result, preset))
+    _write_text(os.path.join(out, "identified.toml"),
+                preset_text(result, os.path.join(out, "identified.toml")))
+    if preset:
+        _write_text(preset, preset_text(result, preset))
     figs = _plots(out, result) if plots else {}
     ev = result["evaluator"]
     findings = paper_findings(result) if ident.study.params["reference"] == "paper" else []
@@ -294,7 +302,9 @@ def write_outputs(out: str, result: dict, plots: bool = True) -> dict[str, Any]:
           "residuals (Gauss-Newton).",
           f"- Weights: each residual is divided by s = sqrt(sigma^2 + s_seed^2 (1/n_seeds + "
           f"1/target_runs)), target_runs = {ident.params['target_runs']}; s_seed is the "
-          "seed spread of the metric pooled over the design.", ""]
+          f"seed spread of the metric at the box centre over "
+          f"{s.noise_dof + 1} seeds (the fit seeds and identify.noise_seeds "
+          f"{ident.params['noise_seeds'] or 'none'}).", ""]
     if ev.failures:
         L += [f"**{len(ev.failures)} case(s) failed** (their parameter sets count as not run):",
               ""] + [f"- {f}" for f in ev.failures[:10]] + [""]
@@ -302,9 +312,11 @@ def write_outputs(out: str, result: dict, plots: bool = True) -> dict[str, Any]:
     L += _md_table(tabs["parameters"], ["parameter", "unit", "identified", "se", "ci95_low",
                                         "ci95_high", "lower", "upper", "fixed_by_data",
                                         "at_bound", "basis"])
-    L += ["", "`fixed_by_data`: the 95 % interval (+-1.96 SE, Gauss-Newton) covers less than "
-          "half of the bound interval (in the parameter's scale). A parameter marked `no` is "
-          "not determined by these targets: its value is one of many that fit as well.", ""]
+    L += ["", f"`ci95`: +-{ida['t95']:.3g} SE (Gauss-Newton; Student's t for the "
+          f"{s.noise_dof} degrees of freedom of the seed-spread estimate), clipped to the "
+          "bounds. `fixed_by_data`: that interval covers less than half of the bound interval "
+          "(in the parameter's scale). A parameter marked `no` is not determined by these "
+          "targets: its value is one of many that fit as well.", ""]
     if ida["pairs"]:
         L += ["Parameters that trade off (|correlation| > 0.9): " + "; ".join(
             f"{a} and {b} ({c:+.2f})" for a, b, c in ida["pairs"]), ""]
@@ -351,4 +363,4 @@ def write_outputs(out: str, result: dict, plots: bool = True) -> dict[str, Any]:
             "fixed_by_data": {p["parameter"]: p["fixed_by_data"] == "yes"
                               for p in tabs["parameters"]},
             "objective": best.objective, "best_run": best.index,
-            "findings": findings, "preset": preset}
+            "findings": findings, "preset": preset or os.path.join(out, "identified.toml")}

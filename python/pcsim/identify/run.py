@@ -57,8 +57,16 @@ class Evaluator:
         self.wall = 0.0
         self.failures: list[str] = []
 
-    def __call__(self, xs: list[np.ndarray], mask: np.ndarray) -> list[tuple[np.ndarray, np.ndarray]]:
+    def noise(self, x: np.ndarray) -> tuple[np.ndarray, int]:
+        """Seed variance per target at ``x`` over the fit seeds and identify.noise_seeds."""
+        seeds = self.ident.seeds + list(self.ident.params["noise_seeds"])
+        (_, var), = self([x], np.ones(len(self.ident.targets), bool), seeds=seeds)
+        return var, len(seeds)
+
+    def __call__(self, xs: list[np.ndarray], mask: np.ndarray, seeds: list[int] | None = None
+                 ) -> list[tuple[np.ndarray, np.ndarray]]:
         ident = self.ident
+        seeds = list(seeds or ident.seeds)
         names = [p.key for p in ident.parameters]
         groups = [g for g in ident.groups
                   if any(m and t.group == g for m, t in zip(mask, ident.targets))]
@@ -66,7 +74,7 @@ class Evaluator:
         for i, x in enumerate(xs):
             values = dict(zip(names, map(float, x)))
             pid = point_id(values)
-            for cid, speed, model, seed, cfg, over in ident.case_configs(values, groups):
+            for cid, speed, model, seed, cfg, over in ident.case_configs(values, groups, seeds):
                 sid = f"{pid}_{cid}"
                 specs.append(case_spec(sid, cfg, os.path.join(self.out, "cases", pid, cid),
                                        config_path=os.path.abspath(ident.study.source.removesuffix(
@@ -91,7 +99,6 @@ class Evaluator:
             results.close()
         self.wall += time.perf_counter() - started
         out = []
-        seeds = ident.seeds
         for i in range(len(xs)):
             mean = np.full(len(ident.targets), math.nan)
             var = np.full(len(ident.targets), math.nan)
@@ -123,11 +130,12 @@ def _ordered(results, specs):
 
 def run_identification(ident: Identification | str, out: str, *, workers: int | None = None,
                        scheduler: str | None = None, overwrite: bool = False,
-                       plots: bool = True,
+                       plots: bool = True, preset: str | None = None,
                        progress: Callable[[float, str], None] | None = None,
                        log: Callable[[str], None] = lambda text: None) -> dict[str, Any]:
     """Run an identification into ``out`` (resuming what it holds of the same one) and
-    write its tables, plots, preset and report.  Returns the result dict (also in
+    write its tables, plots, preset (``out/identified.toml``, and also ``preset`` if given,
+    its paths relative to where it is written) and report.  Returns the result dict (also in
     ``out/identify.json``).  KeyboardInterrupt: finished cases are kept, the same command
     resumes."""
     from .report import write_outputs
@@ -159,7 +167,8 @@ def run_identification(ident: Identification | str, out: str, *, workers: int | 
                initial_points=ident.params["initial_points"],
                iterations=ident.params["iterations"], tolerance=ident.params["tolerance"],
                fd_step=ident.params["fd_step"], seed=ident.params["optimizer_seed"],
-               groups=[f"{t.speed_kmh:g} km/h" for t in T], log=say)
+               groups=[f"{t.speed_kmh:g} km/h" for t in T], log=say,
+               noise=ev.noise if ident.params["noise_seeds"] else None)
     try:
         s.design()
         say(f"design: {len(s.runs)} parameter sets, best objective {s.best().objective:.4g}")
@@ -177,11 +186,11 @@ def run_identification(ident: Identification | str, out: str, *, workers: int | 
         raise
     J_z = J / s.scale[:, None]
     ok_rows = np.all(np.isfinite(J_z), axis=1)
-    ida = identifiability(J_z[ok_rows], box, best.u, [p.key for p in P])
+    ida = identifiability(J_z[ok_rows], box, best.u, [p.key for p in P], dof=s.noise_dof)
     result = {"ident": ident, "search": s, "best": best, "J": J, "J_z": J_z,
               "identifiability": ida, "folds": folds, "evaluator": ev, "log": lines,
               "wall_s": time.perf_counter() - started}
-    summary = write_outputs(out, result, plots=plots)
+    summary = write_outputs(out, result, plots=plots, preset=preset)
     write_summary(os.path.join(out, "identify.json"), {
         **info, "state": "finished", "cases_run": ev.cases_run, "runs": len(s.runs),
         "wall_s": time.perf_counter() - started, "failures": ev.failures[:50], **summary})

@@ -87,6 +87,10 @@ class Search:
     log: Callable[[str], None] = lambda text: None
     runs: list[Run] = field(default_factory=list)
     scale: np.ndarray | None = None     # s_i, fixed after the design
+    # (seed variance per target, seeds it is over) at a parameter set, on more seeds than
+    # the fit's; None: the fit seeds' variance at the box centre
+    noise: Callable[[np.ndarray], tuple[np.ndarray, int]] | None = None
+    noise_dof: int = 0
 
     # -- runs ------------------------------------------------------------------------
     def _run(self, us: list[np.ndarray], stage: str | list[str],
@@ -115,17 +119,22 @@ class Search:
             z = z[mask]
         return float(np.sum(z ** 2)) if np.all(np.isfinite(z)) else math.nan
 
-    def _set_scale(self, runs: list[Run]) -> None:
-        """s_i^2 = sigma_i^2 + v_i (1/n + 1/target_runs): the seed variance v_i of the
-        metric pooled over the design (the prediction is a mean of n seeds; a target of one
-        run scatters with the seed spread itself)."""
-        v = np.array([r.var for r in runs if np.all(np.isfinite(r.mean))])
-        pooled = np.nanmean(v, axis=0) if len(v) and self.n_seeds > 1 else np.zeros(len(self.values))
-        pooled = np.nan_to_num(pooled)
-        k = (1.0 / self.n_seeds if self.n_seeds > 1 else 0.0) + \
-            (1.0 / self.target_runs if self.target_runs else 0.0)
-        self.seed_var = pooled
-        self.scale = np.sqrt(self.sigma ** 2 + pooled * k)
+    def _set_scale(self, centre: Run) -> None:
+        """s_i^2 = sigma_i^2 + v_i (1/n + 1/target_runs), v_i the seed variance of the
+        metric at the box centre: over the fit seeds and the extra noise seeds if the
+        caller gives ``noise`` (the prediction is a mean of n seeds; a target of one run
+        scatters with the seed spread itself).  With common random numbers every parameter
+        set shares the seeds, so pooling the design's variances would add no degrees of
+        freedom: only more seeds do."""
+        if self.noise is not None:
+            var, n_noise = self.noise(centre.x)
+        else:
+            var, n_noise = centre.var, self.n_seeds
+        self.seed_var = np.nan_to_num(np.asarray(var, float)) if n_noise > 1 else \
+            np.zeros(len(self.values))
+        self.noise_dof = max(0, n_noise - 1)
+        k = 1.0 / self.n_seeds + (1.0 / self.target_runs if self.target_runs else 0.0)
+        self.scale = np.sqrt(self.sigma ** 2 + self.seed_var * k)
         for r in self.runs:
             r.objective = self.objective(r.mean)
 
@@ -179,7 +188,7 @@ class Search:
         if n > 1:
             pts += list(qmc.LatinHypercube(d, seed=self.seed).random(n - 1))
         runs = self._run(pts, "design")
-        self._set_scale(runs)
+        self._set_scale(runs[0])
         return runs
 
     def best(self, mask: np.ndarray | None = None) -> Run:
@@ -251,10 +260,11 @@ class Search:
 
 
 def identifiability(J_z: np.ndarray, box: Box, u: np.ndarray, names: Sequence[str],
-                    corr_limit: float = 0.9) -> dict:
+                    corr_limit: float = 0.9, dof: int = 0) -> dict:
     """The Gauss-Newton picture at the best run: ``J_z`` = d z / d u (standardised residuals
     per unit coordinate).  Covariance of u = (J^T J)^+; a parameter is *fixed by the data*
-    when its 95 % interval (+-1.96 SE) covers less than half its bound interval; pairs
+    when its 95 % interval covers less than half its bound interval (+-t SE, t Student's
+    quantile for ``dof`` degrees of freedom of the seed-noise estimate, 1.96 if 0 = known); pairs
     with |correlation| > ``corr_limit`` trade off; singular directions whose value is below
     1 (moving along them across the whole box changes the chi-square by less than one) are
     not resolved."""
@@ -270,7 +280,10 @@ def identifiability(J_z: np.ndarray, box: Box, u: np.ndarray, names: Sequence[st
     se_x = se_u * box.dphys_du(u)
     _, s, Vt = np.linalg.svd(np.vstack([J_z, np.zeros((max(0, d - J_z.shape[0]), d))]),
                              full_matrices=False)
-    fixed = [bool(1.96 * se_u[j] < 0.25) for j in range(d)]
+    from scipy.stats import t as student
+
+    t95 = float(student.ppf(0.975, dof)) if dof > 0 else 1.96
+    fixed = [bool(t95 * se_u[j] < 0.25) for j in range(d)]
     pairs = [(names[a], names[b], float(corr[a, b])) for a in range(d) for b in range(a + 1, d)
              if np.isfinite(corr[a, b]) and abs(corr[a, b]) > corr_limit]
     unresolved = [{"singular_value": float(s[k]),
@@ -278,5 +291,5 @@ def identifiability(J_z: np.ndarray, box: Box, u: np.ndarray, names: Sequence[st
                                  if abs(Vt[k, j]) > 0.2}}
                   for k in range(len(s)) if s[k] < 1.0]
     at_bound = [names[j] for j in range(d) if u[j] < 0.01 or u[j] > 0.99]
-    return {"se_u": se_u, "se": se_x, "corr": corr, "fixed": fixed, "pairs": pairs,
+    return {"t95": t95, "se_u": se_u, "se": se_x, "corr": corr, "fixed": fixed, "pairs": pairs,
             "singular_values": s, "unresolved": unresolved, "at_bound": at_bound}

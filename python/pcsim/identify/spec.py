@@ -77,10 +77,21 @@ class Identification:
         return [(s, m) for s in self.study.params["speeds_kmh"]
                 for m in self.study.params["models"] if (s, m) in want]
 
-    def case_configs(self, values: Mapping[str, float], groups=None
+    def planned_cases(self) -> int:
+        """Cases the search runs at most: design, rounds, sensitivities (every target
+        group each) and the cross-validation (one group each)."""
+        d = len(self.parameters)
+        points = (self.params["initial_points"] or 4 * d + 1) + self.params["iterations"] + d
+        per_point = len(self.groups) * len(self.seeds)
+        speeds = {s for s, _ in self.groups}
+        cv = per_point if self.params["cross_validate"] and len(speeds) > 1 else 0
+        return points * per_point + cv + len(self.groups) * len(self.params["noise_seeds"])
+
+    def case_configs(self, values: Mapping[str, float], groups=None, seeds=None
                      ) -> list[tuple[str, float, str, int, Config, dict]]:
         """(case id, speed, model, seed, config, overrides) of every case that parameter
-        set ``values`` (key -> value) runs, for ``groups`` (default: every target group)."""
+        set ``values`` (key -> value) runs, for ``groups`` (default: every target group) and
+        ``seeds`` (default: the fit seeds)."""
         st = self.study
         out = []
         for speed, model in (groups if groups is not None else self.groups):
@@ -88,7 +99,7 @@ class Identification:
             for p in self.parameters:
                 if model in p.models:
                     over[p.key] = float(values[p.key])
-            for seed in st.params["seeds"]:
+            for seed in (seeds if seeds is not None else st.params["seeds"]):
                 o = {**over, st.params["speed_key"]: speed}
                 if st.params["seed_key"]:
                     o[st.params["seed_key"]] = seed
@@ -337,6 +348,10 @@ def load_identification(path: str | os.PathLike) -> Identification:
     except ConfigError as exc:
         raise ConfigError([(f"identify.study: {k}", r) for k, r in exc.errors], source) from None
     errors: list[tuple[str, str]] = []
+    both = sorted(set(params["noise_seeds"]) & set(study.params["seeds"]))
+    if both or len(set(params["noise_seeds"])) != len(params["noise_seeds"]):
+        errors.append(("identify.noise_seeds", "must be distinct, and not fit seeds "
+                       f"({', '.join(map(str, both)) or 'repeated'})"))
     parameters = _parameters(tables.get("parameters"), study, errors)
     targets: list[Target] = []
     raw_targets = tables.get("target", [])
@@ -370,6 +385,12 @@ def load_identification(path: str | os.PathLike) -> Identification:
     ident = Identification(params=params, study=study, parameters=parameters, targets=targets,
                            source=source, text=text,
                            study_dir=os.path.dirname(os.path.abspath(study_path)))
+    planned = ident.planned_cases()
+    if planned > params["max_runs"]:
+        raise ConfigError([("identify.max_runs", f"the search plans about {planned} cases, "
+                            f"more than identify.max_runs ({params['max_runs']}); fewer "
+                            "seeds, initial points or iterations, or a larger max_runs")],
+                          source)
     # Every case at the bounds' corners validates (a combination a model refuses is found
     # here, not after hours of runs): the lower, the upper and the middle of each box.
     try:
