@@ -3,6 +3,8 @@
 #include <algorithm>
 #include <cmath>
 #include <stdexcept>
+#include <tuple>
+#include <type_traits>
 
 #include "pcsim/multibody/dual.hpp"
 
@@ -501,17 +503,66 @@ class JointElement : public ElementT<JointElement> {
     else
       run_q<S, 2 * (7 + kMaxModes) + 1>(t, y, yp, r);
   }
+  // Phi and its q- and t-derivatives (inner duals, width kQ) with the outer scalar S.
+  // For the residual (S = double) Phi is evaluated on the inner duals directly. For a
+  // Jacobian (S a dual over the element's local unknowns) evaluating Phi on Dual<S, kQ>
+  // carried the outer derivatives of every local unknown (up to 40 or more) through the
+  // whole joint geometry, although Phi depends on the q's alone: that was 8.5 ms of the
+  // rigid study case's 8.7 ms Jacobian (measured: 3.3 ms with this). Instead Phi is
+  // evaluated on doubles with the second level over the q's alone (width nq < kQ), and the
+  // derivatives by the local unknowns follow by the chain rule, d/dy_n = sum_j d/dq_j *
+  // dq_j/dy_n: still AD, nothing written by hand, and with the Jacobian's unit seeds the
+  // very same numbers.
+  template <class S, int kQ>
+  void phi_q(double t, const S* y, ad::Dual<S, kQ>* ph) const {
+    using D = ad::Dual<S, kQ>;
+    const int nqi = mi_ ? 7 + nfi_ : 0, nqj = mj_ ? 7 + nfj_ : 0;
+    const int oi = 0, oj = bi(), tvar = nqi + nqj;
+    if constexpr (std::is_same_v<S, double>) {
+      std::array<D, 7 + kMaxModes> qi, qj;
+      for (int k = 0; k < nqi; ++k) qi[k] = D::variable(y[oi + k], k);
+      for (int k = 0; k < nqj; ++k) qj[k] = D::variable(y[oj + k], nqi + k);
+      phi(pose_of<D>(mi_, nfi_, qi.data()), pose_of<D>(mj_, nfj_, qj.data()),
+          D::variable(S(t), tvar), ph);
+    } else {
+      // the layout of Dual<S, kQ> with S narrowed to the q's (t is no unknown): every
+      // operation acts slot by slot, so the q slots get the same values, bit for bit
+      using In = ad::Dual<double, kQ - 1>;
+      using H = ad::Dual<In, kQ>;
+      std::array<H, 7 + kMaxModes> qi, qj;
+      for (int k = 0; k < nqi; ++k) qi[k] = H::variable(In::variable(ad::value(y[oi + k]), k), k);
+      for (int k = 0; k < nqj; ++k)
+        qj[k] = H::variable(In::variable(ad::value(y[oj + k]), nqi + k), nqi + k);
+      H h[6];
+      phi(pose_of<H>(mi_, nfi_, qi.data()), pose_of<H>(mj_, nfj_, qj.data()),
+          H::variable(In(t), tvar), h);
+      static_assert(std::is_same_v<decltype(ad::value(S{})), double>,
+                    "S: a first-order dual over doubles");
+      constexpr int N = static_cast<int>(std::tuple_size_v<decltype(S{}.d)>);
+      for (int c = 0; c < m_; ++c) {
+        ph[c] = D(S(h[c].v.v));
+        for (int i = 0; i < kQ; ++i) ph[c].d[i] = S(h[c].d[i].v);
+      }
+      for (int j = 0; j < nqi + nqj; ++j) {
+        const S& q = j < nqi ? y[oi + j] : y[oj + j - nqi];
+        for (int n = 0; n < N; ++n) {
+          const double s = q.d[n];
+          if (s == 0.0) continue;  // the Jacobian's seeds: one nonzero per q
+          for (int c = 0; c < m_; ++c) {
+            ph[c].v.d[n] += h[c].v.d[j] * s;
+            for (int i = 0; i < kQ; ++i) ph[c].d[i].d[n] += h[c].d[i].d[j] * s;
+          }
+        }
+      }
+    }
+  }
   template <class S, int kQ>
   void run_q(double t, const S* y, const S*, S* r) const {
     using D = ad::Dual<S, kQ>;
     const int nqi = mi_ ? 7 + nfi_ : 0, nqj = mj_ ? 7 + nfj_ : 0;
     const int oi = 0, oj = bi(), ol = bi() + bj(), om = ol + m_, tvar = nqi + nqj;
-    std::array<D, 7 + kMaxModes> qi, qj;
-    for (int k = 0; k < nqi; ++k) qi[k] = D::variable(y[oi + k], k);
-    for (int k = 0; k < nqj; ++k) qj[k] = D::variable(y[oj + k], nqi + k);
     D ph[6];
-    phi(pose_of<D>(mi_, nfi_, qi.data()), pose_of<D>(mj_, nfj_, qj.data()),
-        D::variable(S(t), tvar), ph);
+    phi_q<S, kQ>(t, y, ph);
     for (int k = 0; k < n_local(); ++k) r[k] = S(0.0);
     // q' of each moving body, T(q) u = [v; p_dot(p, w); u_f]
     auto qdot = [&](int o, int nf, std::array<S, 7 + kMaxModes>& qd) {

@@ -50,14 +50,20 @@ V3<T> mul_t(const M3<T>& A, const V3<T>& x) {  // A^T x
 }
 
 // Rotation matrix (body to world) of Euler parameters p = (e0, e1, e2, e3).
+// The ten distinct products are formed once and doubled by addition (exact, as the
+// multiplication by 2 was): on the Jacobian's dual numbers a product costs several times a
+// sum, and this is the hottest kernel of the joints (the same values, bit for bit).
 template <class T>
 M3<T> rotation(const V4<T>& p) {
   const T &e0 = p[0], &e1 = p[1], &e2 = p[2], &e3 = p[3];
-  const T two(2.0);
+  const T e00 = e0 * e0, e11 = e1 * e1, e22 = e2 * e2, e33 = e3 * e3;
+  const T e12 = e1 * e2, e03 = e0 * e3, e13 = e1 * e3, e02 = e0 * e2, e23 = e2 * e3,
+          e01 = e0 * e1;
+  auto twice = [](const T& x) { return x + x; };
   M3<T> A;
-  A[0] = {e0 * e0 + e1 * e1 - e2 * e2 - e3 * e3, two * (e1 * e2 - e0 * e3), two * (e1 * e3 + e0 * e2)};
-  A[1] = {two * (e1 * e2 + e0 * e3), e0 * e0 - e1 * e1 + e2 * e2 - e3 * e3, two * (e2 * e3 - e0 * e1)};
-  A[2] = {two * (e1 * e3 - e0 * e2), two * (e2 * e3 + e0 * e1), e0 * e0 - e1 * e1 - e2 * e2 + e3 * e3};
+  A[0] = {e00 + e11 - e22 - e33, twice(e12 - e03), twice(e13 + e02)};
+  A[1] = {twice(e12 + e03), e00 - e11 + e22 - e33, twice(e23 - e01)};
+  A[2] = {twice(e13 - e02), twice(e23 + e01), e00 - e11 - e22 + e33};
   return A;
 }
 
