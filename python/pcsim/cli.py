@@ -467,6 +467,23 @@ def build_parser() -> argparse.ArgumentParser:
                        help="override one parameter, e.g. --set load.speed_kmh=90 "
                             "(value read as TOML; repeatable)")
 
+    def add_batch_args(p: argparse.ArgumentParser, kind: str) -> None:
+        """The options study, sweep and identify share: workers, scheduler, overwrite,
+        quiet, progress."""
+        p.add_argument("--workers", "-j", type=int, metavar="N",
+                       help=f"parallel local processes (default: {kind}.workers; not used "
+                            "with --scheduler)")
+        p.add_argument("--scheduler", metavar="ADDRESS",
+                       help="run the cases on this Dask distributed scheduler, "
+                            "e.g. tcp://10.0.0.5:8786")
+        p.add_argument("--overwrite", action="store_true",
+                       help=f"replace what OUT holds of another {kind} or run (cases whose "
+                            "configuration is unchanged are kept)")
+        p.add_argument("--quiet", "-q", action="store_true",
+                       help="no progress bar or final message (errors are still shown)")
+        p.add_argument("--progress", action="store_true",
+                       help="show the progress bar even when stderr is not a terminal")
+
     run = commands.add_parser(
         "run", help="run a simulation",
         description=f"Run a simulation; writes OUT/{RESULTS_NAME} and OUT/{SUMMARY_NAME}. "
@@ -504,20 +521,9 @@ def build_parser() -> argparse.ArgumentParser:
                        help="run only this model (repeatable)")
     study.add_argument("--seed", type=int, action="append", metavar="N",
                        help="run only this seed (repeatable)")
-    study.add_argument("--workers", "-j", type=int, metavar="N",
-                       help="parallel processes (default: study.workers)")
-    study.add_argument("--scheduler", metavar="ADDRESS",
-                       help="run the cases on this Dask distributed scheduler, "
-                            "e.g. tcp://10.0.0.5:8786")
-    study.add_argument("--overwrite", action="store_true",
-                       help="replace what OUT holds of another study or run (cases whose "
-                            "configuration is unchanged are kept)")
     study.add_argument("--report-only", action="store_true",
                        help="run nothing; re-evaluate the cases OUT holds")
-    study.add_argument("--quiet", "-q", action="store_true",
-                       help="no progress bar or table (errors are still shown)")
-    study.add_argument("--progress", action="store_true",
-                       help="show the progress bar even when stderr is not a terminal")
+    add_batch_args(study, "study")
     study.set_defaults(func=_cmd_study)
 
     sweep = commands.add_parser(
@@ -531,17 +537,7 @@ def build_parser() -> argparse.ArgumentParser:
                     "2 bad configuration, 130 interrupted.")
     add_config_args(sweep)
     sweep.add_argument("--out", "-o", metavar="DIR", required=True, help="output directory")
-    sweep.add_argument("--workers", "-j", type=int, metavar="N",
-                       help="local processes (default: sweep.workers; not used with --scheduler)")
-    sweep.add_argument("--scheduler", metavar="ADDRESS",
-                       help="Dask distributed scheduler, e.g. tcp://10.0.0.5:8786")
-    sweep.add_argument("--overwrite", action="store_true",
-                       help="replace what OUT holds of another sweep or run (cases whose "
-                            "configuration is unchanged are kept)")
-    sweep.add_argument("--quiet", "-q", action="store_true",
-                       help="no progress bar or final message (errors are still shown)")
-    sweep.add_argument("--progress", action="store_true",
-                       help="show the progress bar even when stderr is not a terminal")
+    add_batch_args(sweep, "sweep")
     sweep.set_defaults(func=_cmd_sweep)
 
     splot = commands.add_parser(
@@ -571,19 +567,10 @@ def build_parser() -> argparse.ArgumentParser:
                     "2 bad configuration or OUT, 130 interrupted.")
     ident.add_argument("config", metavar="IDENT", help="identification file (TOML)")
     ident.add_argument("--out", "-o", metavar="DIR", required=True, help="output directory")
-    ident.add_argument("--workers", "-j", type=int, metavar="N",
-                       help="parallel processes (default: identify.workers)")
-    ident.add_argument("--scheduler", metavar="ADDRESS",
-                       help="run the cases on this Dask distributed scheduler")
-    ident.add_argument("--overwrite", action="store_true",
-                       help="replace what OUT holds of another identification or run")
     ident.add_argument("--preset", metavar="FILE",
                        help="also write the identified preset (a study file) to FILE, its "
                             "paths relative to FILE (OUT/identified.toml is always written)")
-    ident.add_argument("--quiet", "-q", action="store_true",
-                       help="no progress bar or log (errors are still shown)")
-    ident.add_argument("--progress", action="store_true",
-                       help="show the progress bar even when stderr is not a terminal")
+    add_batch_args(ident, "identify")
     ident.set_defaults(func=_cmd_identify)
 
     export = commands.add_parser(

@@ -62,13 +62,20 @@ def test_box_maps_both_scales_and_back():
     assert box.dphys_du(u) == pytest.approx(num, rel=1e-7)
 
 
+TRUTH = np.array([1.3, 2.2, 0.4])
+
+
+def _fitted():
+    box = Box(np.array([0.5, 1.0, 0.0]), np.array([2.0, 4.0, 1.0]), np.array([False, True, False]))
+    s = _search(_response, TRUTH, box)
+    s.design()
+    return s, box, s.search()
+
+
 @pytest.mark.independent
 def test_analytic_twin_recovers_the_parameters_and_flags_the_idle_one():
-    truth = np.array([1.3, 2.2, 0.4])
-    box = Box(np.array([0.5, 1.0, 0.0]), np.array([2.0, 4.0, 1.0]), np.array([False, True, False]))
-    s = _search(_response, truth, box)
-    s.design()
-    best = s.search()
+    truth = TRUTH
+    s, box, best = _fitted()
     J, _ = s.sensitivities(best)
     ida = identifiability(J / s.scale[:, None], box, best.u, ["a", "b", "c"])
     # the two active parameters: within 2.5 standard errors of the truth, and fixed
@@ -105,17 +112,13 @@ def test_a_trade_off_is_flagged_as_a_correlated_pair():
 
 @pytest.mark.independent
 def test_cross_validation_predicts_the_held_out_speed():
-    truth = np.array([1.3, 2.2, 0.4])
-    box = Box(np.array([0.5, 1.0, 0.0]), np.array([2.0, 4.0, 1.0]), np.array([False, True, False]))
-    s = _search(_response, truth, box)
-    s.design()
-    s.search()
+    s, _, _ = _fitted()
     folds = s.cross_validate()
     assert [f["group"] for f in folds] == ["1.0", "2.0", "3.0"]
     for f in folds:   # a held-out speed is predicted within its combined uncertainty
         z = s.z(f["run"].mean)[f["mask"]]
         assert np.all(np.abs(z) < 3), (f["group"], z)
-        assert abs(f["x"][0] - truth[0]) < 0.1
+        assert abs(f["x"][0] - TRUTH[0]) < 0.1
 
 
 # -- bad input: named errors before anything runs ----------------------------------------
