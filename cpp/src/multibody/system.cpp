@@ -496,8 +496,12 @@ class JointElement : public ElementT<JointElement> {
   template <class S>
   void run(double t, const S* y, const S* yp, S* r) const {
     // inner duals over the q's of both bodies and t (for Phi_t of driven joints)
+    // (the narrowest width that holds them: the unused slots cost as much as the used ones;
+    // 4 modes is the pantograph's rigid-flexible variant)
     if (nfi_ + nfj_ == 0)
       run_q<S, 15>(t, y, yp, r);
+    else if (nfi_ <= 4 && nfj_ <= 4)
+      run_q<S, 2 * (7 + 4) + 1>(t, y, yp, r);
     else if (nfi_ <= kMidModes && nfj_ <= kMidModes)
       run_q<S, 2 * (7 + kMidModes) + 1>(t, y, yp, r);
     else
