@@ -196,3 +196,35 @@ def test_cli_refuses_a_bad_file_before_running(tmp_path, capsys):
     assert main(["identify", path, "--out", str(tmp_path / "out")]) == 2
     assert "identify.parameters" in capsys.readouterr().err
     assert not (tmp_path / "out").exists()
+
+
+def test_a_measured_signal_file_becomes_targets_through_the_same_evaluation(tmp_path):
+    """[[identify.measurement]]: a line-test CSV (t, contact force, head acceleration) is
+    evaluated by the study's own [evaluation] (section by position, 20 Hz low-pass), so its
+    SD is the one `pcsim run` would report for the same signal."""
+    from pcsim.metrics.evaluation import evaluate_run
+    from pcsim.study import load_study
+
+    t = np.arange(0.0, 1.4, 1e-3)
+    force = 58.7 + 3.0 * np.sin(2 * np.pi * 2.2 * t) + 0.5 * np.sin(2 * np.pi * 9.2 * t)
+    acc = np.sin(2 * np.pi * 9.2 * t)
+    path = tmp_path / "line_test_80.csv"
+    np.savetxt(path, np.column_stack([t, force, acc]), delimiter=",",
+               header="t [s],contact_force [N],car_head_ay [m/s^2]", comments="")
+    body = _PARAM + textwrap.dedent(f"""
+        [[identify.measurement]]
+        file = "{path.name}"
+        model = "rigid"
+        speed_kmh = 80.0
+        metrics = ["std", "mid_peak_hz"]
+        sigma = [0.05, 0.1]
+        """)
+    ident = load_identification(_write(tmp_path, body))
+    case = next(c for c in load_study(TINY).cases if c.speed_kmh == 80.0)
+    want = evaluate_run(t, {"contact_force": force, "car_head_ay": acc}, case.config)
+    got = {tg.metric: tg.value for tg in ident.targets}
+    assert got["std"] == pytest.approx(want["std"], rel=1e-12)
+    assert got["mid_peak_hz"] == pytest.approx(9.2, abs=0.05)
+    with pytest.raises(ConfigError) as err:   # a file that is not there: named, not a crash
+        load_identification(_write(tmp_path, body.replace(path.name, "missing.csv")))
+    assert err.value.errors[0][0] == "identify.measurement[0].file"

@@ -360,6 +360,7 @@ def write_outputs(out: str, result: dict, plots: bool = True,
     _write_text(os.path.join(out, "report.md"), "\n".join(L) + "\n")
     return {"identified": {p["parameter"]: p["identified"] for p in tabs["parameters"]},
             "se": {p["parameter"]: p["se"] for p in tabs["parameters"]},
+            "ci95": {p["parameter"]: [p["ci95_low"], p["ci95_high"]] for p in tabs["parameters"]},
             "fixed_by_data": {p["parameter"]: p["fixed_by_data"] == "yes"
                               for p in tabs["parameters"]},
             "objective": best.objective, "best_run": best.index,
