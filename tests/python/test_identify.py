@@ -171,6 +171,9 @@ sigma = 0.1
      "only real-valued"),
     (_PARAM.replace("head_mass", "model") + _TARGET, "identify.parameters.pantograph.model",
      "only real-valued"),
+    ("iteration = 3\n" + _PARAM + _TARGET, "identify.iteration", "unknown"),
+    ("noise_seeds = [1]\n" + _PARAM + _TARGET, "identify.noise_seeds", "not fit seeds"),
+    ("max_runs = 10\n" + _PARAM + _TARGET, "identify.max_runs", "plans about"),
 ])
 def test_bad_identification_files_are_refused_naming_the_key(tmp_path, body, key, words):
     with pytest.raises(ConfigError) as err:
