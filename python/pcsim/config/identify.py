@@ -37,6 +37,10 @@ IDENTIFY = Section(
     (
         Param("description", str, "-", default="", pattern=_TEXT, pattern_text="be text",
               doc="What the identification is; written at the top of the report."),
+        Param("discussion", str, "-", default="", pattern=_TEXT, pattern_text="be text", doc=(
+            "What the identification shows and why, in words (written after a run, from its "
+            "report); printed under 'Reason for the differences'. Not part of what makes two "
+            "identifications the same. Default: empty.")),
         Param("study", str, "-", pattern=_TEXT, pattern_text="be a path", doc=(
             "The study file (relative to this file) whose base config, models and speeds "
             "the runs use. Required.")),

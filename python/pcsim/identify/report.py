@@ -106,6 +106,14 @@ def preset_text(result: dict, out_path: str) -> str:
     if st.get("base"):
         st["base"] = os.path.relpath(os.path.join(ident.study_dir, st["base"]), out_dir)
     st["seeds"] = list(study.params["seeds"]) if "seeds" not in st else st["seeds"]
+    # the report of a study of this preset says what it is, and why it differs from the
+    # targets in the identification's words (the study's own note is about the defaults)
+    st["description"] = (f"Identified preset ({os.path.basename(ident.source)}): "
+                         + str(st.get("description", "")))
+    if "discrepancy_note" in st or ident.params["discussion"]:
+        st["discrepancy_note"] = ident.params["discussion"] or (
+            "The free parameters were identified from the targets of "
+            f"{os.path.basename(ident.source)}; its report gives the residuals.")
     everywhere = [p for p in ident.parameters if set(p.models) == set(study.params["models"])]
     scoped = [p for p in ident.parameters if p not in everywhere]
     value = {p.key: float(best.x[j]) for j, p in enumerate(ident.parameters)}
@@ -147,6 +155,10 @@ def preset_text(result: dict, out_path: str) -> str:
             lines.append(f"note = {format_toml_value(note)}")
         lines += [f"{format_toml_value(k)} = {format_toml_value(v)}" for k, v in table.items()]
     return "\n".join(lines) + "\n"
+
+
+def _short(model: str) -> str:
+    return {"rigid": "R", "rigid-flexible": "RF"}.get(model, model)
 
 
 def paper_findings(result: dict) -> list[dict]:
@@ -191,8 +203,9 @@ def paper_findings(result: dict) -> list[dict]:
         if got:
             zs = [s.z(best.mean)[by[(m, v, metric)]] for v, m, *_ in got]
             rows.append({"finding": what,
-                         "paper": ", ".join(f"{v:g} {m[0]}: {b:.2f}" for v, m, _, b in got),
-                         "identified": ", ".join(f"{v:g} {m[0]}: {a:.2f}" for v, m, a, _ in got),
+                         "paper": ", ".join(f"{v:g} {_short(m)}: {b:.2f}" for v, m, _, b in got),
+                         "identified": ", ".join(f"{v:g} {_short(m)}: {a:.2f}"
+                                                 for v, m, a, _ in got),
                          "reproduced": "yes" if all(abs(z) <= 2 for z in zs) else
                          f"no (|z| up to {max(abs(z) for z in zs):.1f})"})
     return rows
@@ -348,6 +361,16 @@ def write_outputs(out: str, result: dict, plots: bool = True,
     if findings:
         L += ["", "## The paper's findings at the identified values", ""]
         L += _md_table(findings, ["finding", "paper", "identified", "reproduced"])
+        L += ["", "R: rigid, RF: rigid-flexible. Reproduced: the slope within twice the "
+              "paper's (or 0.1 N per 60 km/h); the flexible-minus-rigid SD negative and within "
+              "5 points of the paper's at every speed; each peak within 2 combined "
+              "uncertainties."]
+        at = [p.key for p in ident.parameters if p.key in ida["at_bound"]]
+        if at:
+            L += ["", "At a bound of its stated range (the targets pull beyond what the bounds "
+                  "allow): " + ", ".join(at) + "."]
+    if ident.params["discussion"]:
+        L += ["", "## Reason for the differences", "", ident.params["discussion"]]
     if figs:
         L += ["", "## Figures", "", f"![convergence]({figs['convergence']})", "",
               "Objective of every full run (by stage) and the best so far.", "",

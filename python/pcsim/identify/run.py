@@ -35,7 +35,7 @@ def point_id(values: dict[str, float]) -> str:
 def fingerprint(ident: Identification) -> str:
     """What makes two identifications the same: the base cases, the free parameters, the
     targets and the search settings (not the worker count or texts)."""
-    keep = {k: v for k, v in ident.params.items() if k not in ("workers", "description")}
+    keep = {k: v for k, v in ident.params.items() if k not in ("workers", "description", "discussion")}
     payload = {"params": keep,
                "cases": [[c.id, c.config.to_dict()] for c in ident.study.cases],
                "parameters": [p.__dict__ for p in ident.parameters],
