@@ -65,7 +65,7 @@ def twin(tmp_path_factory):
         basis = "test range: the base is welded to the bogie frame"
         """) + targets)
     out = tmp / "out"
-    res = run_identification(str(ident), str(out), plots=False)
+    res = run_identification(str(ident), str(out))
     return {"res": res, "ident": str(ident), "out": str(out)}
 
 
@@ -103,4 +103,6 @@ def test_the_preset_is_a_study_with_the_identified_values(twin):
     got = st.cases[0].config["pantograph.strip_mass"]
     assert math.isclose(got, twin["res"]["summary"]["identified"]["pantograph.strip_mass"],
                         rel_tol=1e-12)
-    assert os.path.exists(os.path.join(twin["out"], "report.md"))
+    for name in ("report.md", "parameters.csv", "targets.csv", "sensitivities.csv",
+                 "plots/convergence.png", "plots/targets.png"):
+        assert os.path.exists(os.path.join(twin["out"], name)), name
