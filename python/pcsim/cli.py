@@ -265,6 +265,17 @@ def _list_ids(what: str, ids: list[str], where: str) -> None:
     print(f"pcsim: {what} case(s): {shown} (see {where})", file=sys.stderr)
 
 
+def _batch_out(args: argparse.Namespace, kind: str) -> str | None:
+    """The checked output directory of a study, sweep or identification (after --workers
+    and --scheduler are checked), or None after printing why not."""
+    if args.workers is not None and args.workers < 1:
+        print(f"pcsim: --workers: must be >= 1, got {args.workers}", file=sys.stderr)
+        return None
+    if not _check_scheduler(args.scheduler):
+        return None
+    return _prepare_out(args.out, kind, args.overwrite)
+
+
 def _cmd_study(args: argparse.Namespace) -> int:
     from pcsim.study import load_study, run_study
     from pcsim.study.report import format_table
@@ -279,12 +290,7 @@ def _cmd_study(args: argparse.Namespace) -> int:
     except ValueError as exc:
         print(f"pcsim: {exc}", file=sys.stderr)
         return EXIT_USAGE
-    if args.workers is not None and args.workers < 1:
-        print(f"pcsim: --workers: must be >= 1, got {args.workers}", file=sys.stderr)
-        return EXIT_USAGE
-    if not _check_scheduler(args.scheduler):
-        return EXIT_USAGE
-    out = _prepare_out(args.out, "study", args.overwrite)
+    out = _batch_out(args, "study")
     if out is None:
         return EXIT_USAGE
     if not args.report_only:
@@ -342,12 +348,7 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
     except ConfigError as exc:
         _report_config_error(exc)
         return EXIT_USAGE
-    if args.workers is not None and args.workers < 1:
-        print(f"pcsim: --workers: must be >= 1, got {args.workers}", file=sys.stderr)
-        return EXIT_USAGE
-    if not _check_scheduler(args.scheduler):
-        return EXIT_USAGE
-    out = _prepare_out(args.out, "sweep", args.overwrite)
+    out = _batch_out(args, "sweep")
     if out is None:
         return EXIT_USAGE
     _print_warnings(_case_warnings([c.config for c in sweep.cases if c.config is not None]))
@@ -383,12 +384,7 @@ def _cmd_identify(args: argparse.Namespace) -> int:
     except ConfigError as exc:
         _report_config_error(exc)
         return EXIT_USAGE
-    if args.workers is not None and args.workers < 1:
-        print(f"pcsim: --workers: must be >= 1, got {args.workers}", file=sys.stderr)
-        return EXIT_USAGE
-    if not _check_scheduler(args.scheduler):
-        return EXIT_USAGE
-    out = _prepare_out(args.out, "identify", args.overwrite)
+    out = _batch_out(args, "identify")
     if out is None:
         return EXIT_USAGE
     bar = ProgressBar(enabled=not args.quiet and (args.progress or sys.stderr.isatty()))
