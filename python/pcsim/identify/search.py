@@ -158,11 +158,8 @@ class Search:
     def _minimise(self, rbf, seed: int) -> tuple[np.ndarray, float]:
         from scipy.optimize import differential_evolution
 
-        def f(u):
-            u = np.atleast_2d(np.asarray(u).T if np.ndim(u) == 2 else u)
-            return np.sum(rbf(u) ** 2, axis=1)
-
-        res = differential_evolution(lambda u: float(f(u)[0]), [(0.0, 1.0)] * self.box.d,
+        res = differential_evolution(lambda u: float(np.sum(rbf(u[None])[0] ** 2)),
+                                     [(0.0, 1.0)] * self.box.d,
                                      seed=seed, tol=1e-8, maxiter=300, polish=True,
                                      init="sobol")
         return np.clip(res.x, 0.0, 1.0), float(res.fun)
