@@ -54,8 +54,11 @@ class Evaluator:
         self.ident, self.out, self.backend = ident, out, backend
         self.progress, self.log = progress, log
         self.cases_run = 0
-        self.wall = 0.0
         self.failures: list[str] = []
+
+    def _failed(self, sid: str, why: str) -> None:
+        self.failures.append(f"{sid}: {why}")
+        self.log(f"case {sid} failed: {why}")
 
     def noise(self, x: np.ndarray) -> tuple[np.ndarray, int]:
         """Seed variance per target at ``x`` over the fit seeds and identify.noise_seeds."""
@@ -70,34 +73,36 @@ class Evaluator:
         names = [p.key for p in ident.parameters]
         groups = [g for g in ident.groups
                   if any(m and t.group == g for m, t in zip(mask, ident.targets))]
-        specs, where = [], []
+        config_path = os.path.abspath(ident.study.source.removesuffix(" with overrides"))
+        specs, where = [], {}
         for i, x in enumerate(xs):
             values = dict(zip(names, map(float, x)))
             pid = point_id(values)
             for cid, speed, model, seed, cfg, over in ident.case_configs(values, groups, seeds):
                 sid = f"{pid}_{cid}"
                 specs.append(case_spec(sid, cfg, os.path.join(self.out, "cases", pid, cid),
-                                       config_path=os.path.abspath(ident.study.source.removesuffix(
-                                           " with overrides")),
-                                       overrides=over, params={}, index=len(specs)))
-                where.append((i, speed, model, seed))
+                                       config_path=config_path, overrides=over, params={},
+                                       index=len(specs)))
+                where[sid] = (i, speed, model, seed)
         metrics: dict[tuple, dict] = {}
-        started = time.perf_counter()
+        seen: set[str] = set()
         results = run_cases(specs, self.backend, evaluate=evaluate_case_dir,
                             progress=self.progress)
         try:
-            for r, (i, speed, model, seed) in zip(_ordered(results, specs), where):
+            for r in results:
+                sid = r.spec["id"]
+                seen.add(sid)
                 s = r.summary
                 if s is not None and s.get("status") == "ok":
-                    metrics[(i, speed, model, seed)] = (s.get("case") or {}).get("metrics") or {}
+                    metrics[where[sid]] = (s.get("case") or {}).get("metrics") or {}
                     self.cases_run += r.ran
                 else:
-                    why = (s or {}).get("message") or r.note or "no summary"
-                    self.failures.append(f"{r.spec['id']}: {why}")
-                    self.log(f"case {r.spec['id']} failed: {why}")
+                    self._failed(sid, (s or {}).get("message") or r.note or "no summary")
         finally:
             results.close()
-        self.wall += time.perf_counter() - started
+        for sid in where:
+            if sid not in seen:
+                self._failed(sid, "not run")
         out = []
         for i in range(len(xs)):
             mean = np.full(len(ident.targets), math.nan)
@@ -113,19 +118,6 @@ class Evaluator:
             out.append((mean, var))
         return out
 
-
-def _ordered(results, specs):
-    """The engine yields cases as they finish; give them back in the order of ``specs``."""
-    by_id = {}
-    for r in results:
-        by_id[r.spec["id"]] = r
-    for s in specs:
-        r = by_id.get(s["id"])
-        if r is None:
-            from pcsim.cases import CaseResult
-
-            r = CaseResult(s, None, False, "not run")
-        yield r
 
 
 def run_identification(ident: Identification | str, out: str, *, workers: int | None = None,
