@@ -172,10 +172,12 @@ def run_case(spec: dict[str, Any],
                     why = f"evaluation raised {type(exc).__name__}: {exc}"
                 if why:
                     summary.update(status="failed", message=why)
-        except KeyboardInterrupt:
+        except KeyboardInterrupt:  # outside the run (loading, evaluating): say so on disk
+            _mark_interrupted(out, {os.getpid()}, "outside the run", mine=True)
             return {"summary": None, "ran": True, "note": "interrupted"}
         except Exception as exc:  # recorded: the other cases go on
             if _worker_interrupted:  # the Ctrl-C surfaced as another error: see above
+                _mark_interrupted(out, {os.getpid()}, "outside the run", mine=True)
                 return {"summary": None, "ran": True, "note": "interrupted"}
             summary = {"status": "failed", "message": f"{type(exc).__name__}: {exc}",
                        "wall_time_s": time.perf_counter() - started, "solver_stats": {}}
@@ -322,16 +324,19 @@ def _stop_workers(pool: cf.ProcessPoolExecutor, futures: dict, interrupt: bool) 
                 _mark_interrupted(spec["out_dir"], stopped)
 
 
-def _mark_interrupted(case_dir: str, pids: set[int]) -> None:
+def _mark_interrupted(case_dir: str, pids: set[int], why: str = "its worker was stopped",
+                      mine: bool = False) -> None:
     from pcsim.io import read_summary, write_summary
 
     path = os.path.join(case_dir, SUMMARY)
     with contextlib.suppress(OSError, ValueError, KeyError):
         summary = read_summary(path)
-        if summary["status"] == "running" and summary.get("pid") in pids:
+        unfinished = summary["status"] == "running" or (
+            mine and not summary.get("case", {}).get("complete", True))  # ok, not evaluated
+        if unfinished and summary.get("pid") in pids:
             summary.update(status="interrupted", message=(
-                "interrupted (Ctrl-C) before the case could write its results: its worker "
-                "was stopped; the same command runs it again"))
+                f"interrupted (Ctrl-C) before the case could write its results: {why}; "
+                "the same command runs it again"))
             write_summary(path, summary)
 
 

@@ -115,11 +115,11 @@ def run_to_directory(cfg: Config, out: str, *, config_path: str, overrides: Any 
         rec.config_error = exc
         return rec
 
-    # A stale results file of an earlier run must never sit next to this run's summary.
-    write_summary(summary_path, summary)
-    if os.path.lexists(results_path):
-        os.remove(results_path)
-    try:
+    try:  # from the first 'running' summary on, a Ctrl-C always leaves 'interrupted'
+        # A stale results file of an earlier run must never sit next to this run's summary.
+        write_summary(summary_path, summary)
+        if os.path.lexists(results_path):
+            os.remove(results_path)
         return _run(cfg, summary, results_path, progress, finish)
     except KeyboardInterrupt:  # outside the solve (set-up, writing): no results kept
         return finish("interrupted", "interrupted before the run could write its results")

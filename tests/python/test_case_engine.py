@@ -191,6 +191,37 @@ def test_a_locked_case_is_busy_and_left_alone(tmp_path):
     assert not r["ran"] and r["summary"]["status"] == "ok"
 
 
+@pytest.mark.parametrize("where", ["after the running summary", "in the evaluation"])
+def test_a_ctrl_c_at_any_point_of_a_case_leaves_it_interrupted(tmp_path, monkeypatch, where):
+    # the windows CI once hit: a worker's Ctrl-C outside the solve left 'running' behind
+    import pcsim.cases
+    import pcsim.run
+
+    cfg = load_config(OSC, overrides={"busbar.n_spans": 2, "busbar.probes": [],
+                                      "simulation.t_end": 0.05})
+    d = tmp_path / "case"
+    spec = case_spec("c1", cfg, str(d), config_path=OSC, overrides={}, params={"k": 1})
+    evaluate = None
+
+    def ctrl_c(*args, **kw):
+        pcsim.cases._worker_interrupted = True
+        raise KeyboardInterrupt
+
+    if where == "after the running summary":
+        monkeypatch.setattr(pcsim.run.os.path, "lexists", ctrl_c)
+    else:
+        evaluate = ctrl_c
+    monkeypatch.setattr(pcsim.cases, "_worker_interrupted", False)
+    r = run_case(spec, evaluate)
+    assert r["note"] == "interrupted" and r["summary"] is None
+    st = read_summary(d / "summary.json")
+    assert st["status"] == "interrupted", st
+    monkeypatch.setattr(pcsim.cases, "_worker_interrupted", False)
+    monkeypatch.undo()
+    r = run_case(spec)  # resumed: it runs again
+    assert r["ran"] and r["summary"]["status"] == "ok"
+
+
 # -- studies: one Ctrl-C, resume, the same report ----------------------------------------
 
 def study_text(seeds):
@@ -244,7 +275,9 @@ def test_one_ctrl_c_stops_a_study_then_it_resumes_to_the_same_report(reference_s
     # a terminal's Ctrl-C goes to the whole process group: client and workers
     p = popen("study", path, "--out", out, "--quiet", start_new_session=True)
     try:
-        wait_for(lambda: sum(s["status"] == "ok" for s in statuses(out).values()) >= 2
+        # done = run and evaluated: a case interrupted between the two says interrupted
+        wait_for(lambda: sum(s["status"] == "ok" and s["case"]["complete"]
+                             for s in statuses(out).values()) >= 2
                  and any(s["status"] == "running" for s in statuses(out).values()),
                  what="two cases done and one running")
         workers = {s["pid"] for s in statuses(out).values() if s["status"] == "running"}
