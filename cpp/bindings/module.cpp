@@ -24,6 +24,7 @@ py::dict stats_dict(const SolverStats& s) {
   d["steps"] = s.steps;
   d["residual_evals"] = s.residual_evals;
   d["jacobian_evals"] = s.jacobian_evals;
+  d["jacobian_fresh"] = s.jacobian_fresh;  // evaluations of the partials (the rest re-formed)
   d["nonlinear_iterations"] = s.nonlinear_iterations;
   d["nonlinear_failures"] = s.nonlinear_failures;
   d["error_test_failures"] = s.error_test_failures;
@@ -438,7 +439,8 @@ PYBIND11_MODULE(_core, m) {
       .def_readwrite("initial_state", &SolverOptions::initial_state)
       .def_readwrite("max_nonlinear_iterations", &SolverOptions::max_nonlinear_iterations)
       .def_readwrite("nonlinear_convergence_coef", &SolverOptions::nonlinear_convergence_coef)
-      .def_readwrite("delta_cj_setup", &SolverOptions::delta_cj_setup);
+      .def_readwrite("delta_cj_setup", &SolverOptions::delta_cj_setup)
+      .def_readwrite("jacobian_reuse_steps", &SolverOptions::jacobian_reuse_steps);
 
   py::class_<Result>(m, "Result")
       .def_property_readonly("t", [](const Result& r) { return to_array(r.t); })

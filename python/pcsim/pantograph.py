@@ -26,6 +26,7 @@ degree of freedom plus the strip's slide.
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass, field
 from typing import Any, Mapping
@@ -112,6 +113,19 @@ def _section(p, name):
                                      rho=p["density"])
 
 
+@functools.lru_cache(maxsize=32)
+def _beam_link(L: float, sec: flexible.BeamSection, n_elements: int, n_modes: int, kind: str,
+               damping: float, stations: tuple) -> flexible.FlexibleLink:
+    # A run builds the same links once per static solve of the preload calibration (17
+    # times); the FE mesh and its modes are read, never changed, by the bodies made of them.
+    link = flexible.beam_link(L, sec, n_elements=n_elements, n_modes=n_modes, kind=kind,
+                              boundary_nodes=(0, -1), damping_ratio=damping, stations=stations)
+    for a in vars(link).values():  # shared by every model built since: make that safe
+        if isinstance(a, np.ndarray):
+            a.flags.writeable = False
+    return link
+
+
 def add_pantograph(core, mbs, p: Mapping[str, Any], *, origin, mount=None, flexible_links=None,
                    stiffness_scale: float = 1.0) -> Pantograph:
     """Add the pantograph to multibody system `mbs` (a pcsim.multibody.System, or a
@@ -156,9 +170,8 @@ def add_pantograph(core, mbs, p: Mapping[str, Any], *, origin, mount=None, flexi
             stations = ()
             if name == "upper_frame":  # the knee B lies between E and C
                 stations = (float(np.linalg.norm(geo.B - geo.E)),)
-            link = flexible.beam_link(L, sec, n_elements=p["n_elements"], n_modes=p["n_modes"],
-                                      kind=p["mode_kind"], boundary_nodes=(0, -1),
-                                      damping_ratio=p["modal_damping"], stations=stations)
+            link = _beam_link(L, sec, p["n_elements"], p["n_modes"], p["mode_kind"],
+                              p["modal_damping"], stations)
             sy.flexible_body(name, link, position=world(mid), orientation=_quat_z(ang))
             links[name] = link
         else:

@@ -47,8 +47,18 @@ def options(settings: Mapping[str, Any] | None = None, *, multibody: bool, t_end
     # the car with the rigid-flexible pantograph, 1.5 s, 100 m / 1 km: core time 11.3 -> 8.9 s
     # and 42.7 -> 30.4 s (benchmarks/README.md). The oscillator's iterations are cheap and its
     # KLU setups 4x more frequent with it: no gain there.
+    # Between those setups the multibody partials (automatic differentiation of every
+    # element, 4 ms on the car) are kept for up to 50 steps (CVODE's default between two
+    # Jacobians) and only the iteration matrix dF/dy + cj dF/dy' is re-formed for the new
+    # cj; a Newton convergence failure or a restart evaluates them anew. It changes Newton's
+    # iteration matrix only, not the error test. Measured on the car (6 spans, 20 and
+    # 80 km/h, both pantographs): statistics within 2e-5 relative of fresh Jacobians, no
+    # Newton failure, the rigid car at 80 km/h (1 412 Jacobians for 10 441 steps) in 0.53x
+    # the core time; on the slider-crank (a full turn) 2 152 steps against 2 125
+    # (benchmarks/bench_car_solver.py, tests/cpp/test_multibody_slider_crank.cpp).
     if multibody:
         o.delta_cj_setup = 0.05
+        o.jacobian_reuse_steps = 50
     o.t0 = t0
     o.t_end = t_end
     o.output_interval = output_interval

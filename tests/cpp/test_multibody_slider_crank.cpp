@@ -95,48 +95,70 @@ int main() {
   mbs.add_force(push);
   model.finalize();
 
-  SolverOptions opt;
-  opt.rtol = 1e-11;
-  opt.atol = 1e-12;
-  opt.t_end = 10.0;
-  opt.output_interval = 0.25;
-  opt.static_equilibrium = false;  // the example starts from its given state at rest
-  Integrator integ(model, opt);
-  Result r = integ.run();
-  CHECK(r.status == "ok", "%s", r.message.c_str());
-  CHECK(r.t.size() == exact.size(), "%zu samples", r.t.size());
-  const size_t no = r.output_info.size();
-  double worst_exact = 0, drift = 0;
-  int printed_equal = 0, entries = 0;
-  for (size_t i = 0; i < std::min(r.t.size(), exact.size()); ++i) {
-    const double* o = r.outputs.data() + i * no;
-    const double mine[3] = {2 * std::atan2(o[6], o[3]),        // crank angle about z
-                            o[7],                               // slider position
-                            2 * std::atan2(o[7 + 6], o[7 + 3])};  // rod angle
-    for (int m = 0; m < 3; ++m) {
-      const double want = exact[i][m + 1];
-      worst_exact = std::max(worst_exact, std::abs(mine[m] - want));
-      CHECK(std::abs(mine[m] - want) < 1e-7, "t = %g, coordinate %d: %.10f vs exact %.10f",
-            r.t[i], m, mine[m], want);
-      // each SUNDIALS file within its printed precision (half a unit of its 5th digit) plus
-      // its own integration error, measured against the exact answer
-      for (const auto* f : {&shipped, &tight}) {
-        const double printed = (*f)[i][m + 1];
-        const double half = 0.5 * std::pow(10.0, std::floor(std::log10(std::abs(printed))) - 4);
-        const double own = std::abs(printed - want);
-        CHECK(std::abs(mine[m] - printed) <= half + own + 1e-9, "t = %g coord %d: %.6e vs %.4e",
-              r.t[i], m, mine[m], printed);
+  // pcsim's multibody solver policy too: a new iteration matrix once cj moved 5 %, the
+  // partials kept for up to 50 steps (SolverOptions::jacobian_reuse_steps); the same answer
+  long steps_fresh = 0;
+  for (const int reuse : {0, 50}) {
+    SolverOptions opt;
+    opt.rtol = 1e-11;
+    opt.atol = 1e-12;
+    opt.t_end = 10.0;
+    opt.output_interval = 0.25;
+    opt.static_equilibrium = false;  // the example starts from its given state at rest
+    opt.jacobian_reuse_steps = reuse;
+    if (reuse > 0) opt.delta_cj_setup = 0.05;
+    Integrator integ(model, opt);
+    Result r = integ.run();
+    CHECK(r.status == "ok", "%s", r.message.c_str());
+    CHECK(r.t.size() == exact.size(), "%zu samples", r.t.size());
+    const size_t no = r.output_info.size();
+    double worst_exact = 0, drift = 0;
+    int printed_equal = 0, entries = 0;
+    for (size_t i = 0; i < std::min(r.t.size(), exact.size()); ++i) {
+      const double* o = r.outputs.data() + i * no;
+      const double mine[3] = {2 * std::atan2(o[6], o[3]),        // crank angle about z
+                              o[7],                               // slider position
+                              2 * std::atan2(o[7 + 6], o[7 + 3])};  // rod angle
+      for (int m = 0; m < 3; ++m) {
+        const double want = exact[i][m + 1];
+        worst_exact = std::max(worst_exact, std::abs(mine[m] - want));
+        CHECK(std::abs(mine[m] - want) < 1e-7, "t = %g, coordinate %d: %.10f vs exact %.10f",
+              r.t[i], m, mine[m], want);
+        // each SUNDIALS file within its printed precision (half a unit of its 5th digit) plus
+        // its own integration error, measured against the exact answer
+        for (const auto* f : {&shipped, &tight}) {
+          const double printed = (*f)[i][m + 1];
+          const double half = 0.5 * std::pow(10.0, std::floor(std::log10(std::abs(printed))) - 4);
+          const double own = std::abs(printed - want);
+          CHECK(std::abs(mine[m] - printed) <= half + own + 1e-9, "t = %g coord %d: %.6e vs %.4e",
+                r.t[i], m, mine[m], printed);
+        }
+        const double half = 0.5 * std::pow(10.0, std::floor(std::log10(std::abs(shipped[i][m + 1]))) - 4);
+        printed_equal += std::abs(mine[m] - shipped[i][m + 1]) <= half;
+        entries++;
       }
-      const double half = 0.5 * std::pow(10.0, std::floor(std::log10(std::abs(shipped[i][m + 1]))) - 4);
-      printed_equal += std::abs(mine[m] - shipped[i][m + 1]) <= half;
-      entries++;
+      drift = std::max(drift, o[no - 1]);
     }
-    drift = std::max(drift, o[no - 1]);
+    CHECK(drift < 1e-8, "position constraints hold: max |Phi| = %.3g", drift);
+    std::printf("slider-crank: max |error| vs the exact answer %.2e; %d of %d entries equal the "
+                "shipped answer file at its printed precision (the others differ by less than that "
+                "file's own integration error); max |Phi| %.2e; steps %ld; Jacobian reuse %d: %ld "
+                "setups, %ld fresh, %ld Newton failures\n",
+                worst_exact, printed_equal, entries, drift, r.stats.steps, reuse,
+                r.stats.jacobian_evals, r.stats.jacobian_fresh, r.stats.nonlinear_failures);
+    if (reuse > 0) {
+      // measured: 2 152 steps and 31 Newton failures (each answered by fresh partials)
+      // against 2 125 and 20 with fresh Jacobians: the crank turns a full circle, so its
+      // Jacobian changes within 50 steps; the car's vibrations about equilibrium do not
+      CHECK(r.stats.steps < 1.1 * steps_fresh, "reused: %ld steps, fresh: %ld", r.stats.steps,
+            steps_fresh);
+      CHECK(r.stats.jacobian_fresh * 2 < r.stats.jacobian_evals, "reused: %ld fresh of %ld",
+            r.stats.jacobian_fresh, r.stats.jacobian_evals);
+    } else {
+      CHECK(r.stats.jacobian_fresh == r.stats.jacobian_evals, "fresh: %ld of %ld",
+            r.stats.jacobian_fresh, r.stats.jacobian_evals);
+      steps_fresh = r.stats.steps;
+    }
   }
-  CHECK(drift < 1e-8, "position constraints hold: max |Phi| = %.3g", drift);
-  std::printf("slider-crank: max |error| vs the exact answer %.2e; %d of %d entries equal the "
-              "shipped answer file at its printed precision (the others differ by less than that "
-              "file's own integration error); max |Phi| %.2e; steps %ld\n",
-              worst_exact, printed_equal, entries, drift, r.stats.steps);
   return pcsim_report("test_multibody_slider_crank");
 }

@@ -24,7 +24,10 @@ SIGNALS = {"pantograph": ["contact_force", "panto_head_y", "panto_lower_frame_q1
 
 
 def run(case):
-    r = M.simulate(load_config_dict(CASES[case]))
+    cfg = load_config_dict(CASES[case])
+    o = M.solver_options(cfg)
+    o.jacobian_reuse_steps = 0  # a fresh Jacobian at every setup, as in the file's run
+    r = M.simulate(cfg, options=o)
     assert r.ok, r.message
     return r.time, np.column_stack([r.signals[s] for s in SIGNALS[case]])
 

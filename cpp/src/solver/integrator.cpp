@@ -57,6 +57,13 @@ struct RunContext {
   std::string ida_message;     // last message from IDA's error handler
   double rtol = 0;
   const double* atol = nullptr;  // per unknown
+  // Jacobian reuse (SolverOptions::jacobian_reuse_steps): dF/dy and dF/dy' of the last fresh
+  // evaluation, and IDA's step and convergence-failure counts then
+  void* ida = nullptr;
+  int reuse_steps = 0;
+  bool partials_valid = false;  // false after a restart: the residual may have switched
+  long fresh_step = 0, fresh_ncf = 0;
+  std::vector<double> dfdy, dfdyp;
 };
 
 // IDA's error weights 1 / (rtol |y_i| + atol_i) in one pass (its own takes four)
@@ -124,11 +131,36 @@ int jacobian_cb(realtype t, realtype cj, N_Vector y, N_Vector yp, N_Vector, SUNM
   try {
     // IDA zeroes a sparse matrix (index pointers included) before each Jacobian call.
     copy_pattern(ctx->model->pattern(), J);
-    ctx->model->jacobian(t, N_VGetArrayPointer(y), N_VGetArrayPointer(yp), cj,
-                         SUNSparseMatrix_Data(J));
-    if (!check_finite(*ctx->model, SUNSparseMatrix_Data(J), ctx->model->pattern().nnz(),
-                      "Jacobian entry", t, ctx->error))
+    double* values = SUNSparseMatrix_Data(J);
+    const Index nnz = ctx->model->pattern().nnz();
+    if (ctx->reuse_steps <= 0) {
+      ctx->model->jacobian(t, N_VGetArrayPointer(y), N_VGetArrayPointer(yp), cj, values);
+      ctx->stats->jacobian_fresh++;
+    } else {
+      long nst = 0, ncf = 0;
+      IDAGetNumSteps(ctx->ida, &nst);
+      IDAGetNumNonlinSolvConvFails(ctx->ida, &ncf);
+      if (!ctx->partials_valid || ncf != ctx->fresh_ncf ||
+          nst - ctx->fresh_step >= ctx->reuse_steps) {
+        // the iteration matrix is affine in cj: its values at cj = 0 and 1 are the partials
+        ctx->dfdy.resize(nnz);
+        ctx->dfdyp.resize(nnz);
+        ctx->model->jacobian(t, N_VGetArrayPointer(y), N_VGetArrayPointer(yp), 0.0,
+                             ctx->dfdy.data());
+        ctx->model->jacobian(t, N_VGetArrayPointer(y), N_VGetArrayPointer(yp), 1.0,
+                             ctx->dfdyp.data());
+        for (Index k = 0; k < nnz; ++k) ctx->dfdyp[k] -= ctx->dfdy[k];
+        ctx->partials_valid = true;
+        ctx->fresh_step = nst;
+        ctx->fresh_ncf = ncf;
+        ctx->stats->jacobian_fresh++;
+      }
+      for (Index k = 0; k < nnz; ++k) values[k] = ctx->dfdy[k] + cj * ctx->dfdyp[k];
+    }
+    if (!check_finite(*ctx->model, values, nnz, "Jacobian entry", t, ctx->error)) {
+      ctx->partials_valid = false;
       flag = 1;
+    }
   } catch (const std::exception& e) {
     if (ctx->error.empty()) ctx->error = std::string("Jacobian failed: ") + e.what();
     flag = -1;
@@ -344,6 +376,8 @@ void SolverOptions::validate() const {
     throw std::invalid_argument("solver.max_nonlinear_iterations: must be >= 1");
   if (!(nonlinear_convergence_coef > 0) || !std::isfinite(nonlinear_convergence_coef))
     throw std::invalid_argument("solver.nonlinear_convergence_coef: must be > 0");
+  if (jacobian_reuse_steps < 0)
+    throw std::invalid_argument("solver.jacobian_reuse_steps: must be >= 0");
   if (!(delta_cj_setup >= 0 && delta_cj_setup < 1))
     throw std::invalid_argument("solver.delta_cj_setup: must be in [0, 1)");
   if (!std::isfinite(t0)) throw std::invalid_argument("solver.t0: must be finite");
@@ -649,6 +683,8 @@ Result Integrator::run(const ProgressFn& progress) {
                             : (kinds[i] == 2 ? opt_.atol_multiplier : opt_.atol);
     ctx.rtol = opt_.rtol;
     ctx.atol = av;
+    ctx.ida = s.ida;
+    ctx.reuse_steps = opt_.jacobian_reuse_steps;
     check(IDAWFtolerances(s.ida, error_weights_cb), "IDAWFtolerances");
     check(IDASetUserData(s.ida, &ctx), "IDASetUserData");
     check(IDASetId(s.ida, s.id), "IDASetId");
@@ -710,6 +746,7 @@ Result Integrator::run(const ProgressFn& progress) {
     std::string err = consistent_init(model_, opt_, t, y, yp, ids, s.A, s.ls, work);
     N_VDestroy(work);
     if (err.empty() && IDAReInit(s.ida, t, s.y, s.yp) < 0) err = "IDA restart failed";
+    ctx.partials_valid = false;
     st.reinits++;
     st.scheduled_events++;
     return err.empty() ? err : "restart after the event at t = " + num(t) + " s: " + err;
@@ -763,6 +800,7 @@ Result Integrator::run(const ProgressFn& progress) {
           harvest();
           if (IDAReInit(s.ida, tret, s.y, s.yp) < 0)
             return finish("failed", "IDA restart at t = " + num(tret) + " s failed");
+          ctx.partials_valid = false;
           st.reinits++;
         }
         if (tret >= tout) break;

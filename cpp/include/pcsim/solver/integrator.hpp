@@ -54,6 +54,12 @@ struct SolverOptions {
   double nonlinear_convergence_coef = 0.33;  // IDASetNonlinConvCoef (IDA's default 0.33)
   double delta_cj_setup = 0.25;      // IDASetDeltaCjLSetup: relative cj change that triggers a
                                      // new Jacobian (IDA's default 0.25)
+  // 0: every linear setup evaluates the Jacobian anew (IDA's own way). N > 0: a setup only
+  // re-forms the iteration matrix dF/dy + cj dF/dy' for the new cj from the two partial
+  // derivatives evaluated at most N steps before, unless Newton failed to converge since or
+  // IDA restarted. The iteration matrix only steers Newton; the error test and Newton's
+  // convergence test, which set the accuracy, are unchanged.
+  int jacobian_reuse_steps = 0;
   std::vector<double> initial_state; // if set: the start state instead of the model's guess
                                      // (e.g. a steady state solved elsewhere)
 
@@ -61,7 +67,7 @@ struct SolverOptions {
 };
 
 struct SolverStats {
-  long steps = 0, residual_evals = 0, jacobian_evals = 0, nonlinear_iterations = 0,
+  long steps = 0, residual_evals = 0, jacobian_evals = 0, jacobian_fresh = 0, nonlinear_iterations = 0,
        nonlinear_failures = 0, error_test_failures = 0, linear_setups = 0, linear_solves = 0,
        klu_symbolic = 0, klu_numeric = 0, klu_pivoting = 0, root_returns = 0, reinits = 0, scheduled_events = 0, static_iterations = 0;
   int last_order = 0;

@@ -1,0 +1,63 @@
+"""Jacobian reuse (SolverOptions.jacobian_reuse_steps, the multibody models' default 50): a
+linear setup re-forms dF/dy + cj dF/dy' from partials kept since an earlier step. Checked
+here: the iteration matrix the model assembles is affine in cj (what the re-forming relies
+on); on the car the reused matrices keep Newton converging (no convergence failure, few
+iterations per step: a wrong re-forming, e.g. the cj term dropped or of the wrong sign, makes
+Newton fail and every setup evaluate anew), and the contact force is that of fresh
+Jacobians to within Newton's tolerance."""
+
+import numpy as np
+import pytest
+
+from pcsim import _core
+from pcsim.config import load_config_dict
+from pcsim.model import build_model, calibrate_preload, simulate, solver_options
+
+CAR = {"load": {"kind": "vehicle", "speed_kmh": 80, "x0": 5.0}, "busbar": {"n_spans": 4},
+       "simulation": {"t_end": 1.0}, "pantograph": {"model": "rigid"}}
+
+
+def test_iteration_matrix_is_affine_in_cj():
+    cfg = load_config_dict(CAR)
+    calib = calibrate_preload(cfg)
+    model = build_model(cfg, preload=calib["preload"], track=calib["track"])
+    model.finalize()
+    rng = np.random.default_rng(3)
+    y = np.asarray(calib["state"]) + 1e-4 * rng.standard_normal(model.size)
+    yp = 1e-2 * rng.standard_normal(model.size)
+    J0, J1 = (np.asarray(model.jacobian(0.1, y, yp, c)[0]) for c in (0.0, 1.0))
+    for cj in (37.0, 2.5e3, 1.3e5):  # the same pattern: compare the stored values
+        Jc = np.asarray(model.jacobian(0.1, y, yp, cj)[0])
+        scale = np.abs(Jc).max()
+        assert np.abs(Jc - (J0 + cj * (J1 - J0))).max() < 1e-12 * scale, cj
+    assert np.abs(J1 - J0).max() > 0  # dF/dy' is there to be scaled
+
+
+def _run(reuse):
+    cfg = load_config_dict(CAR)
+    o = solver_options(cfg)
+    assert o.jacobian_reuse_steps == 50  # the multibody default
+    o.jacobian_reuse_steps = reuse
+    r = simulate(cfg, options=o)
+    assert r.ok, r.message
+    return r
+
+
+def test_reused_jacobians_keep_newton_converging_and_the_result():
+    fresh, reused = _run(0), _run(50)
+    sf, sr = fresh.stats, reused.stats
+    assert sf["jacobian_fresh"] == sf["jacobian_evals"]
+    assert sr["nonlinear_failures"] == 0
+    assert sr["jacobian_fresh"] < sr["jacobian_evals"] / 3, sr
+    assert sr["nonlinear_iterations"] / sr["steps"] < 1.1 * sf["nonlinear_iterations"] / sf["steps"]
+    f0, f1 = fresh.signals["contact_force"], reused.signals["contact_force"]
+    keep = fresh.time > 0.3
+    assert abs(f1[keep].std() / f0[keep].std() - 1) < 1e-3
+    assert np.abs(f1 - f0).max() < 0.01  # N, against an SD of about 5 N
+
+
+def test_negative_reuse_is_refused():
+    o = _core.SolverOptions()
+    o.jacobian_reuse_steps = -1
+    with pytest.raises(ValueError, match="jacobian_reuse_steps"):
+        _core.Integrator(_core.Model(), o)
