@@ -52,7 +52,8 @@ def case_spec(case_id: str, cfg: Any, out_dir: str, *, config_path: str, overrid
     """The plain-dict description of one case (``cfg``: a validated Config)."""
     return {"id": case_id, "index": index, "values": cfg.to_dict(), "source": cfg.source,
             "out_dir": os.path.abspath(out_dir), "config_path": config_path,
-            "overrides": dict(overrides), "params": json.loads(json.dumps(params))}
+            "overrides": dict(overrides), "params": json.loads(json.dumps(params)),
+            "simulated_s": float(cfg.end_time)}
 
 
 @dataclass
@@ -467,6 +468,9 @@ def run_cases(specs: list[dict], backend: Local | Dask, *,
     report()
     if not todo:
         return
+    # longest first: a long case started last would keep one worker busy after the others
+    # have finished (a 20 km/h crossing lasts 4x an 80 km/h one); results come as they finish
+    todo.sort(key=lambda s: -s.get("simulated_s", 0.0))
     results = (_dask(todo, backend, evaluate) if isinstance(backend, Dask) else
                _local(todo, backend.workers, evaluate, case_progress if progress else None))
     main = threading.current_thread() is threading.main_thread()

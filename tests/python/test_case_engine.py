@@ -17,7 +17,7 @@ import time
 
 import pytest
 
-from pcsim.cases import case_spec, run_case
+from pcsim.cases import Local, case_spec, run_case, run_cases
 from pcsim.config import load_config
 from pcsim.io import read_summary
 
@@ -220,6 +220,20 @@ def test_a_ctrl_c_at_any_point_of_a_case_leaves_it_interrupted(tmp_path, monkeyp
     monkeypatch.undo()
     r = run_case(spec)  # resumed: it runs again
     assert r["ran"] and r["summary"]["status"] == "ok"
+
+
+def test_cases_run_longest_first(tmp_path):
+    # one worker runs them in the order it takes them: the longest crossing first
+    specs = []
+    for i, t_end in enumerate((0.02, 0.08, 0.05)):
+        cfg = load_config(OSC, overrides={"busbar.n_spans": 2, "busbar.probes": [],
+                                          "simulation.t_end": t_end})
+        specs.append(case_spec(f"c{i}", cfg, str(tmp_path / f"c{i}"), config_path=OSC,
+                               overrides={}, params={}))
+    got = [r.spec["id"] for r in run_cases(specs, Local(workers=1))]
+    assert got == ["c1", "c2", "c0"], got
+    started = [read_summary(tmp_path / c / "summary.json")["started"] for c in got]
+    assert started == sorted(started)
 
 
 # -- studies: one Ctrl-C, resume, the same report ----------------------------------------
