@@ -109,7 +109,8 @@ def run_tests(tests: list[str], pythonpath: Path, python: str, cpp_build: Path |
     t0 = time.perf_counter()
     for t in [t for t in tests if t.startswith("ctest:")]:
         exe = cpp_build / "tests" / "cpp" / t.split(":", 1)[1]
-        p = subprocess.run([str(exe)], capture_output=True, text=True, timeout=timeout)
+        p = subprocess.run([str(exe)], capture_output=True, text=True, timeout=timeout,
+                           cwd=ROOT / "tests" / "cpp")  # where ctest runs them: their data
         if p.returncode != 0:
             return False, t, time.perf_counter() - t0
     py = [str(ROOT / t) for t in tests if not t.startswith("ctest:")]

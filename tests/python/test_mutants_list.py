@@ -18,6 +18,9 @@ def test_every_mutant_applies_and_names_independent_tests():
     for m in mutants:
         assert m["old"] != m["new"], m["id"]
         for t in m["kills"]:
+            if t.startswith("ctest:"):  # a C++ test against an independent answer
+                assert os.path.exists(os.path.join(ROOT, "tests", "cpp", t[6:] + ".cpp")), t
+                continue
             path, _, name = t.partition("::")
             src = open(os.path.join(ROOT, path), encoding="utf-8").read()
             if not name:
