@@ -174,12 +174,10 @@ def run_case(spec: dict[str, Any],
                 if why:
                     summary.update(status="failed", message=why)
         except KeyboardInterrupt:  # outside the run (loading, evaluating): say so on disk
-            _mark_interrupted(out, {os.getpid()}, "outside the run", mine=True)
-            return {"summary": None, "ran": True, "note": "interrupted"}
+            return _interrupted_here(out)
         except Exception as exc:  # recorded: the other cases go on
             if _worker_interrupted:  # the Ctrl-C surfaced as another error: see above
-                _mark_interrupted(out, {os.getpid()}, "outside the run", mine=True)
-                return {"summary": None, "ran": True, "note": "interrupted"}
+                return _interrupted_here(out)
             summary = {"status": "failed", "message": f"{type(exc).__name__}: {exc}",
                        "wall_time_s": time.perf_counter() - started, "solver_stats": {}}
         record["case_wall_s"] = time.perf_counter() - started
@@ -189,6 +187,11 @@ def run_case(spec: dict[str, Any],
         return {"summary": read_summary(path), "ran": True, "note": ""}  # as read back later
     finally:
         os.close(fd)  # releases the lock
+
+
+def _interrupted_here(case_dir: str) -> dict[str, Any]:
+    _mark_interrupted(case_dir, {os.getpid()}, "it came outside the solve", mine=True)
+    return {"summary": None, "ran": True, "note": "interrupted"}
 
 
 def case_done(case_dir: str, values: Any, params: dict) -> dict[str, Any] | None:
@@ -470,7 +473,7 @@ def run_cases(specs: list[dict], backend: Local | Dask, *,
         return
     # longest first: a long case started last would keep one worker busy after the others
     # have finished (a 20 km/h crossing lasts 4x an 80 km/h one); results come as they finish
-    todo.sort(key=lambda s: -s.get("simulated_s", 0.0))
+    todo.sort(key=lambda s: -s["simulated_s"])
     results = (_dask(todo, backend, evaluate) if isinstance(backend, Dask) else
                _local(todo, backend.workers, evaluate, case_progress if progress else None))
     main = threading.current_thread() is threading.main_thread()

@@ -53,7 +53,7 @@ def options(settings: Mapping[str, Any] | None = None, *, multibody: bool, t_end
     # cj; a Newton convergence failure or a restart evaluates them anew. It changes Newton's
     # iteration matrix only, not the error test. Measured on the car (6 spans, 20 and
     # 80 km/h, both pantographs): statistics within 2e-5 relative of fresh Jacobians, no
-    # Newton failure, the rigid car at 80 km/h (1 412 Jacobians for 10 441 steps) in 0.53x
+    # Newton failure, the rigid car at 80 km/h (1 412 Jacobians for 10 441 steps) in 0.55x
     # the core time; on the slider-crank (a full turn) 2 152 steps against 2 125
     # (benchmarks/bench_car_solver.py, tests/cpp/test_multibody_slider_crank.cpp).
     if multibody:
