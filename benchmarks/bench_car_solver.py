@@ -18,6 +18,7 @@ Settings compared (each one run of simulate(), the core's own wall time and stat
   atol-3e-9  the defaults with atol 3e-9 (measured, not taken: a flexible pendulum's
              deflection is then 1.7 % off the elastica instead of 0.57 %)
   atol-1e-8  the defaults with atol 1e-8
+  order-3, order-5   the defaults with BDF orders up to 3 or 5 (the multibody default is 2)
 against a reference at BDF order 5, rtol 1e-8, atol 1e-10, Jacobian reuse off, kept in
 benchmarks/data/car_solver_reference.json with the commit and wall time that made it
 (--make-reference; --check-reference re-runs one 10x tighter and prints the distance).
@@ -54,6 +55,8 @@ SETTINGS = {
     "reuse-200": {"jacobian_reuse_steps": 200},
     "atol-3e-9": {"atol": 3e-9},
     "atol-1e-8": {"atol": 1e-8},
+    "order-3": {"max_order": 3},
+    "order-5": {"max_order": 5},
 }
 
 

@@ -12,6 +12,14 @@ frame origin is the undeformed centre of mass of a uniform link). Its modes come
   enters a floating-frame code (e.g. MSC ADAMS/Flex), since the frame already carries the
   rigid motion.
 
+Both truncations (the fixed-interface modes, and the orthonormalised modes kept) end on a
+whole cluster of equal frequencies (``_cluster_end``): a tube's two bending planes share each
+frequency, and within such a pair the eigensolver's vectors are arbitrary (they differ between
+LAPACK builds), so a basis that kept one of the two would bend in an arbitrary plane. So a
+link may carry one mode more than asked for. Within a cluster the vectors are then turned to
+a canonical choice (``_canonical_modes``: in-plane (body x-y) bending first), and every
+mode's sign fixed, so that the modal coordinates a run writes are the same on every machine.
+
 The translational inertia is represented by mass points at four Gauss points per element
 with the element's interpolation (linear axial, cubic Hermite bending): sums over them are
 exactly the consistent-mass integrals, so the engine's inertia shape integrals
@@ -240,6 +248,43 @@ class FlexibleLink:
         return fd
 
 
+# Relative gap between two eigenvalues below which they are one cluster: the FE matrices of a
+# tube give the two planes' equal frequencies to about 1e-13 (round-off); distinct modes of
+# the links are at least 1e-3 apart.
+_CLUSTER_RTOL = 1e-8
+
+
+def _cluster_end(lam: np.ndarray, n: int) -> int:
+    """The smallest count >= n that does not split a cluster of equal eigenvalues of the
+    ascending `lam` (n itself if lam[n - 1] and lam[n] differ)."""
+    while 0 < n < len(lam) and abs(lam[n] - lam[n - 1]) <= _CLUSTER_RTOL * abs(lam[n]):
+        n += 1
+    return n
+
+
+def _canonical_modes(modes: np.ndarray, lam: np.ndarray) -> np.ndarray:
+    """The mass-normalised `modes` (columns, eigenvalues `lam`) with each cluster of equal
+    eigenvalues turned by the orthogonal matrix that orders it by body-y translation content
+    (in-plane bending first; a small fixed, generic weight on every dof separates other ties),
+    and each sign chosen so that the mode's dot product with a fixed generic vector is
+    positive: a choice that does not depend on the eigensolver, unlike its own."""
+    ndof = modes.shape[0]
+    rng = np.random.default_rng(20261221)  # fixed: the same weights everywhere
+    g = 1e-3 * rng.uniform(0.5, 1.0, ndof)
+    g[1::6] += 1.0
+    w = rng.standard_normal(ndof)
+    out = modes.copy()
+    i = 0
+    while i < len(lam):
+        j = _cluster_end(lam, i + 1)
+        if j - i > 1:
+            V = out[:, i:j]
+            _, Q = linalg.eigh(V.T @ (g[:, None] * V))
+            out[:, i:j] = V @ Q[:, ::-1]
+        i = j
+    return out * np.where(w @ out < 0, -1.0, 1.0)
+
+
 def beam_link(length, section: BeamSection, n_elements=10, n_modes=4, kind="craig-bampton",
               boundary_nodes=(0, -1), n_fixed_interface=None, damping_ratio=0.0,
               stations=()) -> FlexibleLink:
@@ -252,7 +297,8 @@ def beam_link(length, section: BeamSection, n_elements=10, n_modes=4, kind="crai
     ``boundary_nodes`` (node indices, negative from the end) are the Craig-Bampton boundary
     (the joint nodes); ``n_fixed_interface`` fixed-interface modes (default ``n_modes``) are
     added to the constraint modes before orthonormalisation. ``n_modes`` <= MAX_MODES (12,
-    the engine's limit) lowest non-rigid modes are kept.
+    the engine's limit) lowest non-rigid modes are kept; each count is raised to the end of
+    a cluster of equal frequencies (module docstring), within MAX_MODES.
     """
     if not (isinstance(length, (int, float)) and math.isfinite(length) and length > 0):
         raise ValueError(f"length: must be > 0, got {length!r}")
@@ -332,18 +378,30 @@ def beam_link(length, section: BeamSection, n_elements=10, n_modes=4, kind="crai
         basis[bd, np.arange(len(bd))] = 1.0
         basis[np.ix_(idof, np.arange(len(bd)))] = psi
         if nfi:
-            _, phi_i = linalg.eigh(Kii, Mii, subset_by_index=[0, nfi - 1])
-            basis[np.ix_(idof, len(bd) + np.arange(nfi))] = phi_i
+            lam_i, phi_i = linalg.eigh(Kii, Mii, subset_by_index=[0, min(nfi + 2, len(idof)) - 1])
+            nfi = _cluster_end(lam_i, nfi)
+            if nfi > len(lam_i):  # a cluster of more than three: take the whole spectrum
+                lam_i, phi_i = linalg.eigh(Kii, Mii)
+                nfi = _cluster_end(lam_i, nfi)
+            basis = np.zeros((ndof, len(bd) + nfi))
+            basis[bd, np.arange(len(bd))] = 1.0
+            basis[np.ix_(idof, np.arange(len(bd)))] = psi
+            basis[np.ix_(idof, len(bd) + np.arange(nfi))] = phi_i[:, :nfi]
     Kr, Mr_ = basis.T @ K @ basis, basis.T @ M @ basis
     lam, vec = linalg.eigh(Kr, Mr_)
     # the six smallest eigenvalues are the rigid-body modes (zero up to round-off)
     # (their round-off is ~eps * the largest eigenvalue; demand a clear gap to the 7th)
     if len(lam) < 7 or np.any(np.abs(lam[:6]) > 1e-6 * lam[6]) or lam[6] <= 0:
         raise ValueError("beam_link: could not separate the six rigid-body modes")
-    keep = slice(6, 6 + n_modes)
     if vec.shape[1] < 6 + n_modes:
         raise ValueError(f"n_modes: the basis has only {vec.shape[1] - 6} flexible modes")
-    link.modes = basis @ vec[:, keep]
+    n_keep = _cluster_end(lam[6:], n_modes)
+    if n_keep > MAX_MODES:
+        raise ValueError(f"n_modes: {n_modes} modes end inside a cluster of equal frequencies "
+                         f"that would take the link to {n_keep} modes, over the engine's "
+                         f"{MAX_MODES}; ask for fewer")
+    keep = slice(6, 6 + n_keep)
+    link.modes = _canonical_modes(basis @ vec[:, keep], lam[keep])
     link.frequencies = np.sqrt(np.maximum(lam[keep], 0.0)) / (2 * np.pi)
     return link
 

@@ -1,7 +1,11 @@
 """The two multibody models of pcsim run (the rigid-flexible pantograph on a fixed busbar, the
 car with the pantograph on the track beam) in short runs, for the regression test of the
-public multibody API (test_multibody_api.py): its answer file was written by this module at
-pcsim 975e923, before the pantograph and the car were rebuilt on pcsim.multibody."""
+public multibody API (test_multibody_api.py). Its answer files were first written by this
+module at pcsim 975e923, before the pantograph and the car were rebuilt on pcsim.multibody
+(the rebuilt models reproduced them to 7e-15 N); re-written when the links' modal bases were
+made to end on whole clusters of equal frequencies, in a canonical order and sign
+(pcsim.flexible: the earlier bases cut a bending pair and kept an eigensolver-dependent
+vector of it)."""
 
 import numpy as np
 
@@ -40,6 +44,6 @@ if __name__ == "__main__":
         t, y = run(case)
         np.savetxt(os.path.join(here, f"regression_multibody_{case}.csv"), np.column_stack([t, y]),
                    delimiter=",", fmt="%.15e",
-                   header=f"pcsim 975e923 (before pcsim.multibody); case {case!r} of "
+                   header=f"pcsim.flexible with whole clusters of modes; case {case!r} of "
                           f"multibody_regression_cases.py; columns: time_s, " + ", ".join(SIGNALS[case]))
         print(case, len(t))

@@ -306,3 +306,69 @@ def test_modal_damping_of_a_free_flexible_body():
                          ).to_dict()["pantograph"]
     pan = add_pantograph(_core, _core.Model().add_multibody("p"), p, origin=[0.0, 0.0, 0.0])
     assert {n: l.damping_ratio for n, l in pan.links.items()} == {n: 0.035 for n in pan.links}
+
+
+def _eigh_rotating_pairs(angle):
+    """scipy.linalg.eigh with the vectors of every pair of equal eigenvalues turned by `angle`
+    within their eigenspace and every other vector's sign flipped: an equally valid answer,
+    the kind another LAPACK build gives.
+    A subset request computes two more values first, so a pair cut by the subset's end is
+    turned before the cut, as a solver that ordered the pair otherwise would return it."""
+    orig = sl.eigh
+
+    def eigh(a, b=None, **kw):
+        sub = kw.pop("subset_by_index", None)
+        if sub is not None:
+            kw["subset_by_index"] = [sub[0], min(sub[1] + 2, a.shape[0] - 1)]
+        w, v = orig(a, b, **kw)
+        v = v.copy()
+        c, s = np.cos(angle), np.sin(angle)
+        i = 0
+        while i < len(w) - 1:
+            if w[i] > 0 and abs(w[i + 1] - w[i]) <= 1e-10 * w[i]:
+                v[:, i], v[:, i + 1] = c * v[:, i] + s * v[:, i + 1], -s * v[:, i] + c * v[:, i + 1]
+                i += 2
+            else:
+                i += 1
+        v[:, 1::2] *= -1
+        if sub is not None:
+            n = sub[1] - sub[0] + 1
+            w, v = w[:n], v[:, :n]
+        return w, v
+    return eigh
+
+
+def _projector(link):
+    Phi = link.modes
+    return Phi @ np.linalg.solve(Phi.T @ link.M @ Phi, Phi.T @ link.M)
+
+
+@pytest.mark.parametrize("n_modes, stations", [(4, ()), (3, ()), (4, (0.15,)), (1, ())])
+def test_a_tube_link_basis_does_not_depend_on_the_eigensolver_within_a_pair(monkeypatch, n_modes,
+                                                                             stations):
+    """A tube bends alike in both planes: each bending frequency is a pair, and within a pair
+    the eigensolver's vectors are arbitrary, as is each vector's sign. The link's modal space
+    (its mass-orthogonal projector) and its modes themselves (the modal coordinates a run
+    writes) must be the same whichever vectors it returns, and its frequencies come in whole
+    pairs, in-plane (body y) bending first. Keeping one vector of a cut pair gave a basis that bent in an arbitrary plane:
+    the rigid-flexible car's converged contact-force SD differed by 0.18 % between two
+    machines (the pantograph's lower and upper frames, fixed-interface modes 4 and 5)."""
+    tube = flexible.BeamSection.tube(0.04, 0.003)
+    make = lambda: flexible.beam_link(0.45, tube, n_elements=8, n_modes=n_modes,
+                                      boundary_nodes=(0, -1), stations=stations)
+    ref = make()
+    f = ref.frequencies
+    bending = [k for k in range(len(f)) if np.isclose(f, f[k], rtol=1e-8).sum() == 2]
+    assert bending, "the case must contain bending pairs"
+    assert all(np.isclose(f, f[k], rtol=1e-8).sum() % 2 == 0 for k in bending)
+    assert len(f) >= n_modes
+    for angle in (0.3, 1.1):
+        monkeypatch.setattr(flexible.linalg, "eigh", _eigh_rotating_pairs(angle))
+        other = make()
+        monkeypatch.undo()
+        np.testing.assert_allclose(other.frequencies, f, rtol=1e-10)
+        np.testing.assert_allclose(_projector(other), _projector(ref), atol=1e-8)
+        np.testing.assert_allclose(other.modes, ref.modes, atol=1e-8 * np.abs(ref.modes).max())
+    k = bending[0]  # the first of the first pair bends in the body x-y plane
+    y, z = np.abs(ref.modes[1::6, k]).max(), np.abs(ref.modes[2::6, k]).max()
+    assert z < 1e-8 * y

@@ -27,15 +27,20 @@ DATA = os.path.join(os.path.dirname(__file__), "data")
 @pytest.mark.parametrize("case", sorted(cases.CASES))
 @pytest.mark.self_check
 def test_pantograph_and_car_on_the_api_reproduce_the_earlier_results(case):
-    """Same bodies, joints and forces in the same order: the runs agree to round-off
-    (measured 7e-15 N in the contact force, 4e-16 m in the car's heave); asserted at 1e-9 of
-    each signal's range, far below the solver tolerance (rtol 1e-6)."""
+    """Same bodies, joints and forces in the same order: the API rebuild agreed with the
+    earlier models to round-off (7e-15 N in the contact force); the answer files are now those
+    of the canonical modal bases (multibody_regression_cases.py). Asserted at 1e-5 of each
+    signal's range: another BLAS's round-off moves IDA's step decisions (measured with
+    OpenBLAS's Prescott and Sandybridge kernels against the file's: 2.8e-8 in the contact
+    force, 2.1e-7 in the lower frame's modal coordinate; with the basis that cut a bending
+    pair, 1.47 in that coordinate and 2.6e-4 in the force on another machine), far below
+    any change of the model."""
     ref = np.loadtxt(os.path.join(DATA, f"regression_multibody_{case}.csv"), delimiter=",")
     t, y = cases.run(case)
     assert np.allclose(t, ref[:, 0], rtol=0, atol=1e-15)  # the file's 16 digits
     for k, name in enumerate(cases.SIGNALS[case]):
         scale = max(np.ptp(ref[:, k + 1]), np.abs(ref[:, k + 1]).max(), 1e-300)
-        assert np.abs(y[:, k] - ref[:, k + 1]).max() <= 1e-9 * scale, name
+        assert np.abs(y[:, k] - ref[:, k + 1]).max() <= 1e-5 * scale, name
 
 
 def test_one_source_of_solver_defaults():
@@ -105,7 +110,8 @@ def test_bad_input_named_errors_before_the_run():
 
 def test_mode_table_shapes_named():
     link = flexible.beam_link(1.0, flexible.BeamSection.tube(0.03, 0.002), n_elements=4, n_modes=3)
-    nf, nn = 3, link.n_nodes
+    nf, nn = link.modes.shape[1], link.n_nodes
+    assert nf == 4  # three asked for: the second bending pair is not cut
     Phi = link.modes.reshape(nn, 6, nf)
     good = dict(point_mass=link.point_mass, point_x=link.point_x,
                 point_phi=np.einsum("pik,kj->pij", link.point_N, link.modes),
@@ -120,10 +126,10 @@ def test_mode_table_shapes_named():
     y = np.asarray(s.model.initial_guess())
     assert np.allclose(s.core.mass_matrix(0, y), s.core.mass_matrix(1, y), rtol=1e-12, atol=1e-14)
     for key, bad in (("point_phi", good["point_phi"][:, :, :2]), ("node_psi", good["node_psi"][:-1]),
-                     ("stiffness", np.eye(4)[:3])):
+                     ("stiffness", np.eye(nf + 1)[:nf])):
         with pytest.raises(ValueError, match=f"body 'bad': mode table {key}: expected shape"):
             s.flexible_body("bad", mb.ModeTable(**{**good, key: bad}), position=(0, 0, 0))
-    with pytest.raises(ValueError, match="mode table geometric: expected shape \\(12, 3, 3\\)"):
+    with pytest.raises(ValueError, match="mode table geometric: expected shape \\(12, 4, 4\\)"):
         s.flexible_body("bad", mb.ModeTable(**good, geometric=np.zeros((12, 2, 2))), position=(0, 0, 0))
     neg = good["node_inertia"].copy()
     neg[1, 0, 0] = -1.0
