@@ -120,6 +120,14 @@ PYBIND11_MODULE(_core, m) {
       .def("value", &BracketLine::value)
       .def("slope", &BracketLine::slope);
 
+  py::class_<BusbarModes>(m, "BusbarModes")
+      .def(py::init<>())
+      .def_readwrite("omega", &BusbarModes::omega)
+      .def_readwrite("damping", &BusbarModes::damping)
+      .def_readwrite("shapes", &BusbarModes::shapes)
+      .def_readwrite("static_y", &BusbarModes::static_y)
+      .def_readwrite("flexibility", &BusbarModes::flexibility);
+
   py::class_<BusbarParams>(m, "BusbarParams")
       .def(py::init<>())
       .def_readwrite("node_x", &BusbarParams::node_x)
@@ -132,7 +140,8 @@ PYBIND11_MODULE(_core, m) {
       .def_readwrite("supports", &BusbarParams::supports)
       .def_readwrite("probes", &BusbarParams::probes)
       .def_readwrite("window", &BusbarParams::window)
-      .def_readwrite("brackets", &BusbarParams::brackets);
+      .def_readwrite("brackets", &BusbarParams::brackets)
+      .def_readwrite("modes", &BusbarParams::modes);
 
   py::class_<OscillatorParams>(m, "OscillatorParams")
       .def(py::init<>())
@@ -156,6 +165,7 @@ PYBIND11_MODULE(_core, m) {
   py::class_<Busbar, Component>(m, "Busbar")
       .def_property_readonly("n_free", &Busbar::n_free)
       .def_property_readonly("n_nodes", &Busbar::n_nodes)
+      .def_property_readonly("n_modes", &Busbar::n_modes, "modal form: its modes (0: the FE form)")
       .def("y_index", &Busbar::y_index, "global index of nodal dof d = 2*node + {0: v, 1: theta}, -1 if fixed")
       .def("v_index", &Busbar::v_index)
       .def("fixed_value", &Busbar::fixed_value,

@@ -119,6 +119,90 @@ Busbar::Busbar(std::string name, BusbarParams p) : Component(std::move(name)), p
   if (n_free_ == 0) throw std::invalid_argument("busbar: every dof is fixed");
   setup_sponges();
   update_brackets();
+  setup_modes();
+}
+
+void Busbar::setup_modes() {
+  const auto& m = p_.modes;
+  if (m.empty()) return;
+  const Index n = static_cast<Index>(m.omega.size()), nn = n_nodes();
+  if (p_.window.enabled) throw std::invalid_argument("busbar: the modal form cannot be windowed");
+  if (m.damping.size() != static_cast<size_t>(n) ||
+      m.shapes.size() != static_cast<size_t>(n_free_ * n) ||
+      m.static_y.size() != static_cast<size_t>(n_free_) ||
+      m.flexibility.size() != static_cast<size_t>(16 * n_elements()))
+    throw std::invalid_argument(
+        "busbar modes: expected " + std::to_string(n) + " dampings, " + std::to_string(n_free_) +
+        " x " + std::to_string(n) + " shapes, " + std::to_string(n_free_) + " static values and " +
+        std::to_string(16 * n_elements()) + " flexibility entries");
+  for (Index i = 0; i < n; ++i)
+    if (!(m.omega[i] > 0) || !std::isfinite(m.omega[i]) || !(m.damping[i] >= 0) ||
+        !std::isfinite(m.damping[i]))
+      throw std::invalid_argument("busbar modes: mode " + std::to_string(i + 1) +
+                                  ": omega must be > 0 and damping >= 0, both finite");
+  for (const auto* v : {&m.shapes, &m.static_y, &m.flexibility})
+    for (double a : *v)
+      if (!std::isfinite(a)) throw std::invalid_argument("busbar modes: values must be finite");
+  n_modes_ = n;
+  node_shapes_.assign(2 * nn * n, 0.0);
+  node_static_.assign(2 * nn, 0.0);
+  for (Index d = 0; d < 2 * nn; ++d) {
+    if (free_[d] < 0) {
+      node_static_[d] = fixed_value(d);
+      continue;
+    }
+    node_static_[d] = m.static_y[free_[d]];
+    for (Index i = 0; i < n; ++i) node_shapes_[d * n + i] = m.shapes[free_[d] * n + i];
+  }
+}
+
+bool Busbar::surface(double x_line, SurfacePoint& sp) const {
+  Index e;
+  double xi;
+  sp.on = locate(x_line, e, xi);
+  sp.iy.clear(), sp.iv.clear(), sp.N.clear(), sp.dN.clear();
+  sp.w0 = sp.w0_slope = sp.R = sp.R_slope = 0;
+  if (!sp.on) return false;
+  std::array<double, 4> N, dN;
+  hermite(xi, element_length(e), N, dN);
+  if (!modal()) {
+    for (int i = 0; i < 4; ++i) {
+      const Index d = 2 * e + i, ky = y_index(d);
+      if (ky < 0) {  // fixed dof: at its bracket (static), or zero
+        sp.w0 += N[i] * fixed_value(d);
+        sp.w0_slope += dN[i] * fixed_value(d);
+        continue;
+      }
+      sp.iy.push_back(ky), sp.iv.push_back(v_index(d)), sp.N.push_back(N[i]), sp.dN.push_back(dN[i]);
+    }
+    return true;
+  }
+  const Index n = n_modes_;
+  sp.iy.resize(n), sp.iv.resize(n), sp.N.assign(n, 0.0), sp.dN.assign(n, 0.0);
+  for (Index k = 0; k < n; ++k) sp.iy[k] = offset() + k, sp.iv[k] = offset() + n + k;
+  const double* G = &p_.modes.flexibility[16 * e];
+  for (int i = 0; i < 4; ++i) {
+    const Index d = 2 * e + i;
+    sp.w0 += N[i] * node_static_[d];
+    sp.w0_slope += dN[i] * node_static_[d];
+    const double* phi = &node_shapes_[d * n];
+    for (Index k = 0; k < n; ++k) sp.N[k] += N[i] * phi[k], sp.dN[k] += dN[i] * phi[k];
+    for (int j = 0; j < 4; ++j) {
+      sp.R += N[i] * G[4 * i + j] * N[j];
+      sp.R_slope += 2 * dN[i] * G[4 * i + j] * N[j];  // G symmetric
+    }
+  }
+  return true;
+}
+
+void Busbar::surface_unknowns(std::vector<Index>& iy, std::vector<Index>& iv) const {
+  iy.clear(), iv.clear();
+  if (modal()) {
+    for (Index k = 0; k < n_modes_; ++k) iy.push_back(offset() + k), iv.push_back(offset() + n_modes_ + k);
+    return;
+  }
+  for (Index d = 0; d < 2 * n_nodes(); ++d)
+    if (y_index(d) >= 0) iy.push_back(y_index(d)), iv.push_back(v_index(d));
 }
 
 void Busbar::update_brackets() {
@@ -219,6 +303,7 @@ void Busbar::for_each_active_sponge(F&& f) const {
 }
 
 void Busbar::residual(double, const double* y, const double*, double* r) const {
+  if (modal()) return;  // the brackets' offsets are in w_s; no window, no layers
   if (!p_.brackets.empty()) {  // the brackets' offsets: the support springs' other ends
     for (size_t s = 0; s < p_.supports.size(); ++s) {
       const Index node = support_node_[s];
@@ -248,6 +333,17 @@ void Busbar::jacobian(double, const double*, const double*, double, JacobianSink
 }
 
 void Busbar::linear_part(Triplets& a0, Triplets& a1) const {
+  if (modal()) {  // eta' - eta_dot = 0;  eta_dot' + c eta_dot + omega^2 eta = 0 (+ loads)
+    const Index n = n_modes_, o = offset();
+    for (Index i = 0; i < n; ++i) {
+      a1.add(o + i, o + i, 1.0);
+      a0.add(o + i, o + n + i, -1.0);
+      a1.add(o + n + i, o + n + i, 1.0);
+      a0.add(o + n + i, o + i, p_.modes.omega[i] * p_.modes.omega[i]);
+      if (p_.modes.damping[i] != 0) a0.add(o + n + i, o + n + i, p_.modes.damping[i]);
+    }
+    return;
+  }
   const Index nf = n_free_;
   const Index oy = offset(), ov = offset() + nf;
   for (Index i = 0; i < nf; ++i) {  // kinematic rows Y' - V
@@ -300,21 +396,22 @@ bool Busbar::locate(double x_line, Index& element, double& xi) const {
 }
 
 double Busbar::deflection(double x, const double* y) const {
-  // x on the line
-  Index e;
-  double xi;
-  if (!locate(x, e, xi)) return 0.0;
-  std::array<double, 4> N, dN;
-  hermite(xi, element_length(e), N, dN);
-  double w = 0;
-  for (int i = 0; i < 4; ++i) {
-    const Index k = y_index(2 * e + i);
-    w += N[i] * (k >= 0 ? y[k] : fixed_value(2 * e + i));
-  }
+  // x on the line; the modal form's without the residual flexibility's R F (a probe does not
+  // know the contact force)
+  SurfacePoint sp;
+  if (!surface(x, sp)) return 0.0;
+  double w = sp.w0;
+  for (size_t k = 0; k < sp.iy.size(); ++k) w += sp.N[k] * y[sp.iy[k]];
   return w;
 }
 
 std::string Busbar::describe_unknown(Index local) const {
+  if (modal()) {
+    const bool vel = local >= n_modes_;
+    const Index k = vel ? local - n_modes_ : local;
+    return name() + " mode " + std::to_string(k + 1) + " (" +
+           fmt(p_.modes.omega[k] / (2 * M_PI)) + " Hz)" + (vel ? " rate" : "");
+  }
   const bool vel = local >= n_free_;
   const Index f = vel ? local - n_free_ : local;
   for (Index d = 0; d < 2 * n_nodes(); ++d)

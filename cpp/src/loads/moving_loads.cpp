@@ -18,15 +18,9 @@ MovingForce::MovingForce(std::string name, const Busbar& beam, double x0, double
 }
 
 void MovingForce::residual(double t, const double*, const double*, double* r) const {
-  Index e;
-  double xi;
-  if (!beam_.locate(x0_ + speed_ * t, e, xi)) return;
-  std::array<double, 4> N, dN;
-  hermite(xi, beam_.element_length(e), N, dN);
-  for (int i = 0; i < 4; ++i) {
-    const Index row = beam_.v_index(2 * e + i);
-    if (row >= 0) r[row] -= force_ * N[i];
-  }
+  SurfacePoint sp;
+  if (!beam_.surface(x0_ + speed_ * t, sp)) return;
+  for (size_t k = 0; k < sp.iv.size(); ++k) r[sp.iv[k]] -= force_ * sp.N[k];
 }
 
 std::vector<OutputInfo> MovingForce::outputs() const {
@@ -129,34 +123,34 @@ PenaltyContact::PenaltyContact(std::string name, const Busbar& beam, const Conta
     throw std::invalid_argument("contact: stiffness must be > 0");
   if (!finite_nonneg(p_.damping)) throw std::invalid_argument("contact: damping must be >= 0");
   if (!std::isfinite(p_.gap0)) throw std::invalid_argument("contact: gap0 must be finite");
+  if (beam_.modal() && p_.damping > 0)
+    throw std::invalid_argument(
+        "contact: damping must be 0 on a modal busbar (the rate of its static correction is "
+        "not modelled)");
   // only the counts of rows and columns here: the body's unknowns may still move when the
   // model assigns offsets, so the structure itself is read again in pattern()
   ContactPoint cp;
   body_.contact_structure(cp);
-  force_unknown_ = cp.rows.size() > 1 || cp.cols.size() > 2;
+  // the modal busbar's static correction R F needs F as an unknown
+  force_unknown_ = cp.rows.size() > 1 || cp.cols.size() > 2 || beam_.modal();
 }
 
 PenaltyContact::State PenaltyContact::evaluate(double t, const double* y) const {
   State s;
-  double xi;
-  s.on_beam = beam_.locate(body_.contact_x(t), s.element, xi);
+  s.on_beam = beam_.surface(body_.contact_x(t), surf_);
+  s.surf = &surf_;
+  const double c = body_.contact_speed();
   double w = 0, wdot = 0;
   if (s.on_beam) {
-    hermite(xi, beam_.element_length(s.element), s.N, s.dN);
-    const double c = body_.contact_speed();
-    for (int i = 0; i < 4; ++i) {
-      const Index ky = beam_.y_index(2 * s.element + i);
-      if (ky < 0) {  // fixed dof: at its bracket (static), or zero
-        const double f = beam_.fixed_value(2 * s.element + i);
-        w += s.N[i] * f;
-        wdot += c * s.dN[i] * f;
-        continue;
-      }
-      const Index kv = beam_.v_index(2 * s.element + i);
-      w += s.N[i] * y[ky];
-      // material derivative: the contact point moves along the beam
-      wdot += s.N[i] * y[kv] + c * s.dN[i] * y[ky];
+    const SurfacePoint& sp = surf_;
+    w = sp.w0;
+    wdot = c * sp.w0_slope;
+    // material derivative: the contact point moves along the beam
+    for (size_t k = 0; k < sp.iy.size(); ++k) {
+      w += sp.N[k] * y[sp.iy[k]];
+      wdot += sp.N[k] * y[sp.iv[k]] + c * sp.dN[k] * y[sp.iy[k]];
     }
+    if (sp.R != 0) w += sp.R * y[offset()];  // static correction (damping 0: no rate needed)
   }
   if (current_.cols.empty()) body_.contact_structure(current_);
   body_.contact_point(t, y, current_);
@@ -184,12 +178,12 @@ void PenaltyContact::pattern(PatternBuilder& pb) const {
     pb.add(r, lam);
     for (Index c : cp.cols) pb.add(r, c);  // moment arms: lambda d gen / d q
   }
-  for (Index d = 0; d < 2 * beam_.n_nodes(); ++d) {
-    const Index ky = beam_.y_index(d), kv = beam_.v_index(d);
-    if (ky < 0) continue;
-    pb.add(lam, ky);
-    pb.add(lam, kv);
-    pb.add(kv, lam);
+  std::vector<Index> iy, iv;
+  beam_.surface_unknowns(iy, iv);
+  for (size_t k = 0; k < iy.size(); ++k) {
+    pb.add(lam, iy[k]);
+    pb.add(lam, iv[k]);
+    pb.add(iv[k], lam);
   }
 }
 
@@ -201,10 +195,8 @@ void PenaltyContact::residual(double t, const double* y, const double*, double* 
   r[lam] += f - s.force;
   if (!s.on_beam) return;
   for (size_t k = 0; k < s.body->rows.size(); ++k) r[s.body->rows[k]] += f * s.body->gen[k];
-  for (int i = 0; i < 4; ++i) {
-    const Index kv = beam_.v_index(2 * s.element + i);
-    if (kv >= 0) r[kv] -= f * s.N[i];
-  }
+  const SurfacePoint& sp = *s.surf;
+  for (size_t k = 0; k < sp.iv.size(); ++k) r[sp.iv[k]] -= f * sp.N[k];
 }
 
 void PenaltyContact::jacobian(double t, const double* y, const double*, double,
@@ -213,29 +205,26 @@ void PenaltyContact::jacobian(double t, const double* y, const double*, double,
   const State s = evaluate(t, y);
   const Index lam = offset();
   const double f = y[lam];
-  J.add(lam, lam, 1.0);
   const ContactPoint& b = *s.body;
+  const SurfacePoint& sp = *s.surf;
   const size_t nb = b.cols.size();
+  const double k = p_.stiffness, c = p_.damping, v = body_.contact_speed();
+  // d(lambda - F)/d lambda: F = k (pos - w - R lambda - gap0) with the static correction
+  J.add(lam, lam, 1.0 + (s.active_jacobian ? k * sp.R : 0.0));
   if (s.on_beam) {
     for (size_t q = 0; q < b.rows.size(); ++q) {
       J.add(b.rows[q], lam, b.gen[q]);
       for (size_t j = 0; j < nb; ++j)
         if (b.dgen[q * nb + j] != 0.0) J.add(b.rows[q], b.cols[j], f * b.dgen[q * nb + j]);
     }
-    for (int i = 0; i < 4; ++i) {
-      const Index kv = beam_.v_index(2 * s.element + i);
-      if (kv >= 0) J.add(kv, lam, -s.N[i]);
-    }
+    for (size_t i = 0; i < sp.iv.size(); ++i) J.add(sp.iv[i], lam, -sp.N[i]);
   }
   if (!s.active_jacobian) return;
-  // -dF/d(unknown) on the lambda row, for the body's and the element's unknowns
-  const double k = p_.stiffness, c = p_.damping, v = body_.contact_speed();
+  // -dF/d(unknown) on the lambda row, for the body's and the busbar's unknowns
   for (size_t j = 0; j < nb; ++j) J.add(lam, b.cols[j], -(k * b.dpos[j] + c * b.dvel[j]));
-  for (int i = 0; i < 4; ++i) {
-    const Index ky = beam_.y_index(2 * s.element + i);
-    if (ky < 0) continue;
-    J.add(lam, ky, k * s.N[i] + c * v * s.dN[i]);
-    J.add(lam, beam_.v_index(2 * s.element + i), c * s.N[i]);
+  for (size_t i = 0; i < sp.iy.size(); ++i) {
+    J.add(lam, sp.iy[i], k * sp.N[i] + c * v * sp.dN[i]);
+    J.add(lam, sp.iv[i], c * sp.N[i]);
   }
 }
 
@@ -245,14 +234,14 @@ void PenaltyContact::pattern_direct(PatternBuilder& pb) const {
   current_ = cp;  // offsets are final once the pattern is built
   for (Index r : cp.rows)
     for (Index c : cp.cols) pb.add(r, c);
-  for (Index d = 0; d < 2 * beam_.n_nodes(); ++d) {
-    const Index ky = beam_.y_index(d), kv = beam_.v_index(d);
-    if (ky < 0) continue;
+  std::vector<Index> iy, iv;
+  beam_.surface_unknowns(iy, iv);
+  for (size_t k = 0; k < iy.size(); ++k) {
     for (Index r : cp.rows) {
-      pb.add(r, ky);
-      pb.add(r, kv);
+      pb.add(r, iy[k]);
+      pb.add(r, iv[k]);
     }
-    for (Index c : cp.cols) pb.add(kv, c);
+    for (Index c : cp.cols) pb.add(iv[k], c);
   }
   // beam-beam couplings stay inside one element: already in the beam's own pattern.
 }
@@ -261,10 +250,8 @@ void PenaltyContact::residual_direct(double t, const double* y, double* r) const
   const State s = evaluate(t, y);
   if (!s.active) return;
   for (size_t k = 0; k < s.body->rows.size(); ++k) r[s.body->rows[k]] += s.force * s.body->gen[k];
-  for (int i = 0; i < 4; ++i) {
-    const Index kv = beam_.v_index(2 * s.element + i);
-    if (kv >= 0) r[kv] -= s.force * s.N[i];
-  }
+  const SurfacePoint& sp = *s.surf;
+  for (size_t k = 0; k < sp.iv.size(); ++k) r[sp.iv[k]] -= s.force * sp.N[k];
 }
 
 void PenaltyContact::jacobian_direct(double t, const double* y, JacobianSink& J) const {
@@ -272,6 +259,7 @@ void PenaltyContact::jacobian_direct(double t, const double* y, JacobianSink& J)
   if (!s.active_jacobian) return;
   const double k = p_.stiffness, c = p_.damping, v = body_.contact_speed();
   const ContactPoint& b = *s.body;
+  const SurfacePoint& sp = *s.surf;
   // dF/d(unknown) for the body's and the element's unknowns
   std::vector<Index> col;
   std::vector<double> dF;
@@ -279,11 +267,9 @@ void PenaltyContact::jacobian_direct(double t, const double* y, JacobianSink& J)
     col.push_back(b.cols[j]);
     dF.push_back(k * b.dpos[j] + c * b.dvel[j]);
   }
-  for (int i = 0; i < 4; ++i) {
-    const Index ky = beam_.y_index(2 * s.element + i);
-    if (ky < 0) continue;
-    col.push_back(ky), dF.push_back(-k * s.N[i] - c * v * s.dN[i]);
-    col.push_back(beam_.v_index(2 * s.element + i)), dF.push_back(-c * s.N[i]);
+  for (size_t i = 0; i < sp.iy.size(); ++i) {
+    col.push_back(sp.iy[i]), dF.push_back(-k * sp.N[i] - c * v * sp.dN[i]);
+    col.push_back(sp.iv[i]), dF.push_back(-c * sp.N[i]);
   }
   const size_t nb = b.cols.size();
   for (size_t j = 0; j < col.size(); ++j) {
@@ -292,13 +278,9 @@ void PenaltyContact::jacobian_direct(double t, const double* y, JacobianSink& J)
       if (j < nb) v_rq += s.force * b.dgen[q * nb + j];  // moment arm changes with the body
       J.add(b.rows[q], col[j], v_rq);
     }
-    for (int i = 0; i < 4; ++i) {
-      const Index kv = beam_.v_index(2 * s.element + i);
-      if (kv >= 0) J.add(kv, col[j], -s.N[i] * dF[j]);
-    }
+    for (size_t i = 0; i < sp.iv.size(); ++i) J.add(sp.iv[i], col[j], -sp.N[i] * dF[j]);
   }
 }
-
 void PenaltyContact::roots(double t, const double* y, const double*, double* g) const {
   const State s = evaluate(t, y);
   g[0] = s.d;

@@ -14,6 +14,12 @@ GirderCoupling::GirderCoupling(std::string name, std::vector<const Busbar*> vert
       tires_(std::move(tires)), busbar_(busbar) {
   if (girders_[0].size() != girders_[1].size())
     throw std::invalid_argument("girders: the two bending planes need the same girders");
+  if (busbar_ != nullptr && busbar_->modal())
+    throw std::invalid_argument("girders: the busbar on flexible girders must be the FE form, not modal");
+  for (auto& plane : girders_)
+    for (const Busbar* g : plane)
+      if (g != nullptr && g->modal())
+        throw std::invalid_argument("girders: a girder must be the FE form, not modal");
   for (auto& plane : girders_) {
     if (plane.empty()) throw std::invalid_argument("girders: each bending plane needs a girder");
     for (size_t g = 0; g < plane.size(); ++g) {

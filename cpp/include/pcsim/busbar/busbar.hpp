@@ -54,6 +54,35 @@ struct BracketLine {
   double slope(double x) const;
 };
 
+// Modal form of the busbar (pcsim.busbar_modes builds it from the FE model): the deflection is
+//   w(x, t) = w_s(x) + sum_i phi_i(x) eta_i(t) + R(x) F
+// with w_s the static deflection on the brackets, phi_i the mass-normalised modes below a
+// cut-off (eta_i'' + c_i eta_i' + omega_i^2 eta_i = phi_i(x_F) F), and R the residual
+// flexibility at the contact point x, N(x)^T (K^-1 - Phi Omega^-2 Phi^T) N(x): the static
+// response of every mode left out to the contact's own force F (static correction, the
+// mode-acceleration method), so that the static deflection under the load is the FE model's
+// whatever the cut-off. Unknowns [eta, eta'].
+struct BusbarModes {
+  std::vector<double> omega;     // rad/s, per mode
+  std::vector<double> damping;   // 1/s, c_i (diagonal of Phi^T C Phi)
+  std::vector<double> shapes;    // n_free x n_modes, row-major, on the FE model's free dofs
+  std::vector<double> static_y;  // n_free, m / rad: w_s on the free dofs
+  std::vector<double> flexibility;  // n_elements x 16, m/N: residual flexibility of each
+                                    // element's 4 nodal dofs (fixed dofs: 0)
+  bool empty() const { return omega.empty(); }
+};
+
+// What a load sees of the busbar at a point: w = w0 + sum_k N[k] y[iy[k]], its material rate
+// (the point moving at c) c w0_slope + sum_k (N[k] y[iv[k]] + c dN[k] y[iy[k]]), a force F on
+// the busbar adds -F N[k] to row iv[k]; R and R_slope: the residual flexibility (modal form),
+// the extra deflection R F under the contact's own force.
+struct SurfacePoint {
+  bool on = false;
+  double w0 = 0, w0_slope = 0, R = 0, R_slope = 0;
+  std::vector<Index> iy, iv;
+  std::vector<double> N, dN;
+};
+
 struct BusbarParams {
   std::vector<double> node_x;  // m, strictly increasing mesh nodes
   double EI = 0;               // N m^2, lateral bending stiffness
@@ -65,6 +94,7 @@ struct BusbarParams {
   std::vector<double> probes;  // m, deflection outputs (NaN while outside a window)
   BusbarWindow window;
   BracketLine brackets;
+  BusbarModes modes;  // empty: the FE model's nodal unknowns
 };
 
 // Cubic Hermite shape functions on an element of length l at xi in [0, 1]:
@@ -78,7 +108,13 @@ class Busbar : public Component {
   void unknown_kinds(int* kind) const override {
     for (Index i = 0; i < size(); ++i) kind[i] = i < size() / 2 ? 0 : 1;
   }
-  Index size() const override { return 2 * n_free_; }
+  Index size() const override { return modal() ? 2 * n_modes_ : 2 * n_free_; }
+  bool modal() const { return n_modes_ > 0; }
+  Index n_modes() const { return n_modes_; }
+  // The busbar at line position x (false off the busbar): sp's vectors are refilled in place.
+  bool surface(double x, SurfacePoint& sp) const;
+  // Every unknown pair (iy, iv) a surface point may name, for a fixed Jacobian pattern.
+  void surface_unknowns(std::vector<Index>& iy, std::vector<Index>& iv) const;
   void linear_part(Triplets& a0, Triplets& a1) const override;
   // The window's absorbing layers (not constant: each switches on/off at the shifts).
   void residual(double t, const double* y, const double* yp, double* r) const override;
@@ -103,6 +139,7 @@ class Busbar : public Component {
 
   // Global index of the displacement (Y) and velocity (V) unknown of nodal dof d
   // (d = 2*node + {0: v, 1: theta}); -1 if the dof is fixed.
+  // (FE form only: the modal form has no nodal unknowns.)
   Index y_index(Index d) const { return free_[d] < 0 ? -1 : offset() + free_[d]; }
   Index v_index(Index d) const { return free_[d] < 0 ? -1 : offset() + n_free_ + free_[d]; }
   // Value of a fixed nodal dof d: zero, or, where the busbar hangs on a bracket line, the
@@ -121,11 +158,15 @@ class Busbar : public Component {
   BusbarParams p_;
   std::vector<Index> free_;  // nodal dof -> local free index or -1
   Index n_free_ = 0;
+  Index n_modes_ = 0;
+  std::vector<double> node_shapes_;  // modal form: (2 n_nodes) x n_modes, fixed dofs 0
+  std::vector<double> node_static_;  // modal form: 2 n_nodes, w_s with the fixed values
   std::vector<Index> support_node_;
   std::vector<double> bracket_y_, bracket_slope_;  // per support, at the window's position
   std::vector<double> fixed_value_;  // per nodal dof (empty without brackets)
   std::vector<double> fixed_load_;   // per free velocity row: -K_ij fixed_value_j
   void update_brackets();
+  void setup_modes();
   void element_stiffness(Index e, double Ke[4][4]) const;
   double origin_ = 0;  // window position on the line
   long shifts_ = 0;

@@ -95,8 +95,7 @@ class PenaltyContact : public Component {
   // Penetration, its rate and the force at (t, y).
   struct State {
     bool on_beam = false;
-    Index element = 0;
-    std::array<double, 4> N{}, dN{};
+    const SurfacePoint* surf = nullptr;  // the busbar's point, valid until the next evaluate
     const ContactPoint* body = nullptr;  // the body's point, valid until the next evaluate
     double d = 0, ddot = 0, force = 0;
     bool active = false;  // in contact and pressing
@@ -111,6 +110,7 @@ class PenaltyContact : public Component {
   const ContactBody& body_;
   ContactParams p_;
   mutable ContactPoint current_;  // the body's point, refilled by evaluate() in place
+  mutable SurfacePoint surf_;     // the busbar's point, likewise
   bool force_unknown_ = false;
   void pattern_direct(PatternBuilder& pb) const;
   void residual_direct(double t, const double* y, double* r) const;
