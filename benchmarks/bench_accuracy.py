@@ -70,7 +70,11 @@ CASES = {
 }
 REFERENCE = {"rtol": 1e-8, "atol": 1e-11}
 TIGHTER = {"rtol": 1e-9, "atol": 1e-12}
-VARIANTS = {"default": {}, "rms": {"error_norm": "rms"}}
+VARIANTS = {"default": {}, "rms": {"error_norm": "rms"},
+            # the busbar's modal form (busbar.modal_cutoff_hz) with the static correction
+            "modal-100": {"busbar.modal_cutoff_hz": 100.0},
+            "modal-200": {"busbar.modal_cutoff_hz": 200.0},
+            "modal-200-o5": {"busbar.modal_cutoff_hz": 200.0, "max_order": 5}}
 
 
 def make_config(case: str, solver: dict):
@@ -84,7 +88,8 @@ def make_config(case: str, solver: dict):
     if model == "car":
         over.update({"load.kind": "vehicle", "pantograph.model": "rigid-flexible",
                      "track.seed": 1})
-    over.update({f"solver.{k}": v for k, v in solver.items()})
+    # a variant's keys: solver options, or dotted config keys (the busbar's modal form)
+    over.update({(k if "." in k else f"solver.{k}"): v for k, v in solver.items()})
     return base.with_overrides(over)
 
 

@@ -19,6 +19,8 @@ Settings compared (each one run of simulate(), the core's own wall time and stat
              deflection is then 1.7 % off the elastica instead of 0.57 %)
   atol-1e-8  the defaults with atol 1e-8
   order-3, order-5   the defaults with BDF orders up to 3 or 5 (the multibody default is 2)
+  modal-100  the busbar's modal form (busbar.modal_cutoff_hz = 100), modes below 100 Hz plus
+             the static correction; -o5 with BDF orders up to 5
 against a reference at BDF order 5, rtol 1e-8, atol 1e-10, Jacobian reuse off, kept in
 benchmarks/data/car_solver_reference.json with the commit and wall time that made it
 (--make-reference; --check-reference re-runs one 10x tighter and prints the distance).
@@ -57,6 +59,8 @@ SETTINGS = {
     "atol-1e-8": {"atol": 1e-8},
     "order-3": {"max_order": 3},
     "order-5": {"max_order": 5},
+    "modal-100": {"busbar.modal_cutoff_hz": 100.0},
+    "modal-100-o5": {"busbar.modal_cutoff_hz": 100.0, "max_order": 5},
 }
 
 
@@ -66,11 +70,13 @@ def run(case: str, options: dict) -> dict:
     from pcsim.model import simulate, solver_options
 
     kind, speed = CASES[case]
+    model_keys = {k: v for k, v in options.items() if "." in k}  # dotted: config keys
     cfg = load_config(str(CONFIG), overrides={"pantograph.model": kind, "load.speed_kmh": speed,
-                                              "busbar.n_spans": 6})
+                                              "busbar.n_spans": 6, **model_keys})
     o = solver_options(cfg)
     for k, v in options.items():
-        setattr(o, k, v)
+        if k not in model_keys:
+            setattr(o, k, v)
     t0 = time.perf_counter()
     r = simulate(cfg, options=o)
     wall = time.perf_counter() - t0

@@ -97,6 +97,9 @@ def _busbar_params(b: Mapping[str, Any], load: Mapping[str, Any] | None = None,
         line.x0, line.dx = float(brackets[0]), float(brackets[1])
         line.y = [float(y) for y in brackets[2]]
         p.brackets = line
+    if b.get("modal_cutoff_hz", 0.0) > 0:
+        from .busbar_modes import modal_form
+        p.modes = modal_form(p, b["modal_cutoff_hz"])
     return p
 
 

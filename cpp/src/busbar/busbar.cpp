@@ -127,20 +127,20 @@ void Busbar::setup_modes() {
   if (m.empty()) return;
   const Index n = static_cast<Index>(m.omega.size()), nn = n_nodes();
   if (p_.window.enabled) throw std::invalid_argument("busbar: the modal form cannot be windowed");
-  if (m.damping.size() != static_cast<size_t>(n) ||
+  if (m.damping.size() != static_cast<size_t>(n * n) ||
       m.shapes.size() != static_cast<size_t>(n_free_ * n) ||
       m.static_y.size() != static_cast<size_t>(n_free_) ||
       m.flexibility.size() != static_cast<size_t>(16 * n_elements()))
     throw std::invalid_argument(
-        "busbar modes: expected " + std::to_string(n) + " dampings, " + std::to_string(n_free_) +
+        "busbar modes: expected " + std::to_string(n) + " x " + std::to_string(n) +
+        " dampings, " + std::to_string(n_free_) +
         " x " + std::to_string(n) + " shapes, " + std::to_string(n_free_) + " static values and " +
         std::to_string(16 * n_elements()) + " flexibility entries");
   for (Index i = 0; i < n; ++i)
-    if (!(m.omega[i] > 0) || !std::isfinite(m.omega[i]) || !(m.damping[i] >= 0) ||
-        !std::isfinite(m.damping[i]))
+    if (!(m.omega[i] > 0) || !std::isfinite(m.omega[i]) || !(m.damping[i * n + i] >= 0))
       throw std::invalid_argument("busbar modes: mode " + std::to_string(i + 1) +
-                                  ": omega must be > 0 and damping >= 0, both finite");
-  for (const auto* v : {&m.shapes, &m.static_y, &m.flexibility})
+                                  ": omega must be > 0 and finite, its damping >= 0");
+  for (const auto* v : {&m.damping, &m.shapes, &m.static_y, &m.flexibility})
     for (double a : *v)
       if (!std::isfinite(a)) throw std::invalid_argument("busbar modes: values must be finite");
   n_modes_ = n;
@@ -333,14 +333,15 @@ void Busbar::jacobian(double, const double*, const double*, double, JacobianSink
 }
 
 void Busbar::linear_part(Triplets& a0, Triplets& a1) const {
-  if (modal()) {  // eta' - eta_dot = 0;  eta_dot' + c eta_dot + omega^2 eta = 0 (+ loads)
+  if (modal()) {  // eta' - eta_dot = 0;  eta_dot' + C_m eta_dot + omega^2 eta = 0 (+ loads)
     const Index n = n_modes_, o = offset();
     for (Index i = 0; i < n; ++i) {
       a1.add(o + i, o + i, 1.0);
       a0.add(o + i, o + n + i, -1.0);
       a1.add(o + n + i, o + n + i, 1.0);
       a0.add(o + n + i, o + i, p_.modes.omega[i] * p_.modes.omega[i]);
-      if (p_.modes.damping[i] != 0) a0.add(o + n + i, o + n + i, p_.modes.damping[i]);
+      for (Index j = 0; j < n; ++j)
+        if (p_.modes.damping[i * n + j] != 0) a0.add(o + n + i, o + n + j, p_.modes.damping[i * n + j]);
     }
     return;
   }

@@ -211,6 +211,23 @@ def _check_window(v: Values) -> Errors:
                f"got {w}")
 
 
+def _check_modal(v: Values) -> Errors:
+    """The modal form (busbar.modal_cutoff_hz > 0) is the whole busbar, on rigid track-beam
+    brackets, under an undamped penalty contact."""
+    if v["busbar.modal_cutoff_hz"] == 0:
+        return
+    w = v["busbar.window_spans"]
+    if 0 < w < v["busbar.n_spans"]:
+        yield ("busbar.modal_cutoff_hz", "the modal form cannot be a travelling window "
+                                         "(busbar.window_spans); set one of them to 0")
+    if v["contact.damping"] > 0:
+        yield ("busbar.modal_cutoff_hz", "the modal form's static correction needs "
+                                         "contact.damping = 0")
+    if v["track_beam.model"] == "flexible":
+        yield ("busbar.modal_cutoff_hz", "a busbar on flexible girders (track_beam.model = "
+                                         "'flexible') must be the FE form; set 0")
+
+
 def _check_mesh(v: Values) -> Errors:
     """The busbar length `n_spans * span_length` must be a finite number, the element length
     `span_length / elements_per_span` large enough for distinct node positions in double
@@ -298,6 +315,15 @@ BUSBAR = Section(
         Param("probes", list, "m", default=[], doc=(
             "Positions x along the busbar where the deflection is written to the "
             "output (NaN while a moving window does not cover them). Default: none.")),
+        Param("modal_cutoff_hz", float, "Hz", default=0.0, ge=0.0, doc=(
+            "0 (default): the FE busbar, every nodal dof an unknown. > 0: its modal form "
+            "(pcsim.busbar_modes): the FE model's modes below this frequency, with its "
+            "damping in modal coordinates, plus the static correction at the contact (the residual "
+            "flexibility of the modes left out, so the static deflection under the load is "
+            "the FE model's at any cut-off). The modes above it then answer the contact "
+            "quasi-statically instead of vibrating, and the integrator need not follow "
+            "them. Not with a window, contact damping or flexible girders. "
+            "Accuracy against the FE form: docs/config.md and the README (Performance).")),
         Param("window_spans", int, "-", default=0, ge=0, doc=(
             "Length, in spans, of a window of busbar that travels with the load; only "
             "the window is integrated, so the cost per second no longer grows with the "
@@ -332,7 +358,7 @@ BUSBAR = Section(
             "waves of 16 Hz at the edge, a ramp gentle enough not to reflect the slower "
             "ones; 50 and 800 1/s changed the SD of a 400 m test by under 0.4 %).")),
     ),
-    checks=(_check_mesh, _check_probes, _check_window),
+    checks=(_check_mesh, _check_probes, _check_window, _check_modal),
 )
 
 

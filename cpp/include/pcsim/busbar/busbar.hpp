@@ -57,14 +57,14 @@ struct BracketLine {
 // Modal form of the busbar (pcsim.busbar_modes builds it from the FE model): the deflection is
 //   w(x, t) = w_s(x) + sum_i phi_i(x) eta_i(t) + R(x) F
 // with w_s the static deflection on the brackets, phi_i the mass-normalised modes below a
-// cut-off (eta_i'' + c_i eta_i' + omega_i^2 eta_i = phi_i(x_F) F), and R the residual
+// cut-off (eta'' + C_m eta' + Omega^2 eta = Phi(x_F)^T F), and R the residual
 // flexibility at the contact point x, N(x)^T (K^-1 - Phi Omega^-2 Phi^T) N(x): the static
 // response of every mode left out to the contact's own force F (static correction, the
 // mode-acceleration method), so that the static deflection under the load is the FE model's
 // whatever the cut-off. Unknowns [eta, eta'].
 struct BusbarModes {
   std::vector<double> omega;     // rad/s, per mode
-  std::vector<double> damping;   // 1/s, c_i (diagonal of Phi^T C Phi)
+  std::vector<double> damping;   // 1/s, n_modes x n_modes row-major: Phi^T C Phi
   std::vector<double> shapes;    // n_free x n_modes, row-major, on the FE model's free dofs
   std::vector<double> static_y;  // n_free, m / rad: w_s on the free dofs
   std::vector<double> flexibility;  // n_elements x 16, m/N: residual flexibility of each

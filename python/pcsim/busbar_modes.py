@@ -1,0 +1,171 @@
+"""The busbar's modal form: its modes below a cut-off plus a static correction at the contact.
+
+The FE busbar (cpp/include/pcsim/busbar/busbar.hpp) carries every nodal dof, and with them
+lightly damped modes up to kHz that the integrator must follow although the analysis band
+ends at 20 Hz. The modal form keeps the modes below ``busbar.modal_cutoff_hz``,
+
+    w(x, t) = w_s(x) + sum_i phi_i(x) eta_i(t) + R(x) F(t),
+
+with w_s the static deflection on the brackets, phi_i the mass-normalised modes
+(K phi = omega^2 M phi of the FE model, the same elements and supports), and R(x) the residual
+flexibility N(x)^T (K^-1 - Phi Omega^-2 Phi^T) N(x) at the contact point x: the static
+response of every mode left out to the contact's own force (the mode-acceleration method, e.g.
+Craig & Kurdila, *Fundamentals of Structural Dynamics*, 2nd ed., §14.3). So the static
+deflection under the load is exact at any cut-off, and the modes left out answer the contact
+quasi-statically instead of vibrating. The damping is the FE model's in modal coordinates,
+Phi^T C Phi, a full matrix: the Rayleigh damping is that of the beam elements, whose
+stiffness is not the whole K (the support springs), so it couples the modes.
+
+Everything here is computed from the FE model's own matrices, assembled by the C++ core, so
+the two forms share their elements, supports and brackets.
+"""
+
+from __future__ import annotations
+
+import functools
+
+import numpy as np
+import scipy.linalg
+import scipy.sparse as sp
+import scipy.sparse.linalg as spla
+
+from . import _core
+
+__all__ = ["modal_form", "fe_matrices"]
+
+# Dense eigensolver up to this many free dofs (the study's 120 m busbar has 482); above it,
+# shift-invert Lanczos (scipy eigsh) in growing blocks until the cut-off is passed.
+_DENSE_MAX = 3000
+
+
+def fe_matrices(params: _core.BusbarParams):
+    """(K, M, C, f_s, beam) of the FE busbar `params` on its free dofs, as the C++ core
+    assembles them: f_s the constant load of the brackets (M V' + C V + K Y = f_s)."""
+    model = _core.Model()
+    beam = model.add_busbar("busbar", params)
+    model.finalize()
+    (d0, i0, p0), (d1, i1, p1) = model.linear_matrices()
+    n, nf = model.size, beam.n_free
+    A0 = sp.csc_matrix((d0, i0, p0), shape=(n, n))
+    A1 = sp.csc_matrix((d1, i1, p1), shape=(n, n))
+    zero = np.zeros(n)
+    f_s = -np.asarray(model.residual(0.0, zero, zero))[nf:]
+    return (A0[nf:, :nf].tocsc(), A1[nf:, nf:].tocsc(), A0[nf:, nf:].tocsc(), f_s, beam)
+
+
+def _modes_below(K, M, omega_c: float) -> tuple[np.ndarray, np.ndarray]:
+    n = K.shape[0]
+    if n <= _DENSE_MAX:
+        w2, V = scipy.linalg.eigh(K.toarray(), M.toarray(), subset_by_value=(-np.inf, omega_c**2))
+        return w2, V
+    k = min(64, n - 2)
+    while True:
+        w2, V = spla.eigsh(K, k=k, M=M, sigma=0.0, which="LM")
+        order = np.argsort(w2)
+        w2, V = w2[order], V[:, order]
+        if w2[-1] > omega_c**2 or k >= n - 2:
+            keep = w2 <= omega_c**2
+            return w2[keep], V[:, keep]
+        k = min(2 * k, n - 2)
+
+
+@functools.lru_cache(maxsize=8)
+def _modal_data(key):
+    frozen, cutoff_hz, correction = key
+    return _build(frozen(), cutoff_hz, correction)
+
+
+def _build(params: _core.BusbarParams, cutoff_hz: float, correction: bool) -> dict:
+    K, M, C, f_s, beam = fe_matrices(params)
+    nf = K.shape[0]
+    omega_c = 2 * np.pi * cutoff_hz
+    w2, Phi = _modes_below(K, M, omega_c)
+    if len(w2) == 0:
+        lowest = spla.eigsh(K, k=1, M=M, sigma=0.0, which="LM")[0][0] if nf > 2 else \
+            scipy.linalg.eigh(K.toarray(), M.toarray(), eigvals_only=True)[0]
+        f1 = np.sqrt(max(lowest, 0.0)) / (2 * np.pi)
+        raise ValueError(f"busbar.modal_cutoff_hz: no mode of the busbar below {cutoff_hz:g} Hz "
+                         f"(its lowest is at {f1:.4g} Hz)")
+    if len(w2) > 4000:
+        raise ValueError(f"busbar.modal_cutoff_hz: {len(w2)} modes below {cutoff_hz:g} Hz; "
+                         f"the modal form is meant for far fewer than the FE dofs ({nf})")
+    # the busbar's damping (Rayleigh on the beam elements, support dampers) in modal
+    # coordinates: not diagonal, the support springs are in K but not in C
+    Cm = Phi.T @ (C @ Phi)
+    Cm = 0.5 * (Cm + Cm.T)
+    lu = spla.splu(K.tocsc())
+    y_s = lu.solve(f_s)
+    # residual flexibility on each element's 4 nodal dofs (fixed dofs: 0)
+    nn = beam.n_nodes
+    free = np.array([beam.y_index(d) for d in range(2 * nn)])  # offset 0: the free index
+    ne = nn - 1
+    G = np.zeros((ne, 4, 4))
+    if correction:
+        need: dict[int, list[tuple[int, int, int]]] = {}  # column -> (element, i, j) rows
+        for e in range(ne):
+            for i in range(4):
+                for j in range(4):
+                    fi, fj = free[2 * e + i], free[2 * e + j]
+                    if fi >= 0 and fj >= 0:
+                        need.setdefault(int(fj), []).append((e, i, j))
+        cols = sorted(need)
+        for a in range(0, len(cols), 512):
+            chunk = cols[a:a + 512]
+            rhs = np.zeros((nf, len(chunk)))
+            rhs[chunk, np.arange(len(chunk))] = 1.0
+            X = lu.solve(rhs)
+            for c, col in enumerate(chunk):
+                for e, i, j in need[col]:
+                    G[e, i, j] = X[free[2 * e + i], c]
+        inv_w2 = 1.0 / w2
+        for e in range(ne):
+            f = free[2 * e: 2 * e + 4]
+            P = np.where(f[:, None] >= 0, Phi[np.maximum(f, 0)], 0.0)
+            G[e] -= (P * inv_w2) @ P.T
+        G = 0.5 * (G + G.transpose(0, 2, 1))
+    return {"omega": np.sqrt(w2), "damping": Cm, "shapes": Phi, "static_y": y_s,
+            "flexibility": G.reshape(ne, 16)}
+
+
+def _key(p: _core.BusbarParams) -> tuple:
+    s = tuple((q.x, q.stiffness, q.damping, q.mass, q.rotational_stiffness, q.rigid)
+              for q in p.supports)
+    b = p.brackets
+    return (tuple(p.node_x), p.EI, p.mass_per_length, p.rayleigh_alpha, p.rayleigh_beta,
+            str(p.left_end), str(p.right_end), s, (b.x0, b.dx, tuple(b.y)))
+
+
+def modal_form(params: _core.BusbarParams, cutoff_hz: float,
+               static_correction: bool = True) -> _core.BusbarModes:
+    """The BusbarModes of the FE busbar `params` (not windowed): its modes up to `cutoff_hz`
+    and, with `static_correction`, the residual flexibility of those left out. A run builds
+    the same busbar for every static solve of the preload calibration: computed once (cached
+    on the busbar's parameters)."""
+    if params.window.enabled:
+        raise ValueError("busbar.modal_cutoff_hz: the modal form cannot be windowed "
+                         "(busbar.window_spans)")
+    key = _key(params)
+    d = _modal_data((_Frozen(params, key), float(cutoff_hz), bool(static_correction)))
+    m = _core.BusbarModes()
+    m.omega = d["omega"].tolist()
+    m.damping = d["damping"].ravel().tolist()
+    m.shapes = d["shapes"].ravel().tolist()
+    m.static_y = d["static_y"].tolist()
+    m.flexibility = d["flexibility"].ravel().tolist()
+    return m
+
+
+class _Frozen:
+    """The busbar parameters as a cache key: equal by value, called for the parameters."""
+
+    def __init__(self, params, key):
+        self.params, self.key = params, key
+
+    def __call__(self):
+        return self.params
+
+    def __hash__(self):
+        return hash(self.key)
+
+    def __eq__(self, other):
+        return isinstance(other, _Frozen) and self.key == other.key
