@@ -322,8 +322,10 @@ BUSBAR = Section(
             "flexibility of the modes left out, so the static deflection under the load is "
             "the FE model's at any cut-off). The modes above it then answer the contact "
             "quasi-statically instead of vibrating, and the integrator need not follow "
-            "them. Not with a window, contact damping or flexible girders. "
-            "Accuracy against the FE form: docs/config.md and the README (Performance).")),
+            "them. Not with a window, contact damping or flexible girders. Measured against "
+            "the FE form (tests/python/test_busbar_modes.py, oscillator on 3 spans): "
+            "contact-force mean, SD, max, min within 0.067 / 0.0049 / 0.0010 % at 30 / 100 "
+            "/ 200 Hz; speed and accuracy on the study's car: README, Performance.")),
         Param("window_spans", int, "-", default=0, ge=0, doc=(
             "Length, in spans, of a window of busbar that travels with the load; only "
             "the window is integrated, so the cost per second no longer grows with the "
