@@ -95,7 +95,6 @@ def make_config(case: str, solver: dict):
 
 def run_child(case: str, solver: dict) -> dict:
     """One simulation in this process (the child)."""
-    import numpy as np
     from pcsim.model import simulate
 
     cfg = make_config(case, solver)

@@ -9,7 +9,7 @@ import scipy.linalg
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
-from . import _core
+from .busbar_modes import fe_matrices
 from .model import _busbar_params, _values
 
 __all__ = ["busbar_matrices", "busbar_frequencies"]
@@ -17,16 +17,7 @@ __all__ = ["busbar_matrices", "busbar_frequencies"]
 
 def busbar_matrices(cfg: Any) -> tuple[sp.csc_matrix, sp.csc_matrix, sp.csc_matrix]:
     """(K, M, C) of the busbar's free dofs with its supports, as assembled by the C++ core."""
-    model = _core.Model()
-    beam = model.add_busbar("busbar", _busbar_params(_values(cfg)["busbar"]))
-    model.finalize()
-    (d0, i0, p0), (d1, i1, p1) = model.linear_matrices()
-    n, nf = model.size, beam.n_free
-    A0 = sp.csc_matrix((d0, i0, p0), shape=(n, n))
-    A1 = sp.csc_matrix((d1, i1, p1), shape=(n, n))
-    K = A0[nf:, :nf].tocsc()
-    C = A0[nf:, nf:].tocsc()
-    M = A1[nf:, nf:].tocsc()
+    K, M, C, _, _ = fe_matrices(_busbar_params(_values(cfg)["busbar"]))
     return K, M, C
 
 

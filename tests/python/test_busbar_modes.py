@@ -13,7 +13,7 @@ import pytest
 
 from pcsim import _core, busbar_modes
 from pcsim.config import ConfigError, load_config_dict
-from pcsim.model import _busbar_params, _values, simulate, solver_options
+from pcsim.model import _busbar_params, _values, simulate
 
 
 def _hermite(xi, l):
