@@ -95,6 +95,8 @@ def make_config(case: str, solver: dict):
 
 def run_child(case: str, solver: dict) -> dict:
     """One simulation in this process (the child)."""
+    import scipy.linalg  # noqa: F401  (imported before the timer, as bench_newmark's child
+    import scipy.sparse.linalg  # noqa: F401  does: the modal form uses them)
     from pcsim.model import simulate
 
     cfg = make_config(case, solver)

@@ -20,6 +20,7 @@ same references as pcsim's.
 
     PYTHONPATH=build/python python benchmarks/bench_newmark.py                  # 100 m, 1 km
     PYTHONPATH=build/python python benchmarks/bench_newmark.py --cases oscillator-100
+    PYTHONPATH=build/python python benchmarks/bench_newmark.py --cases oscillator-100 --variant modal-100
 """
 
 from __future__ import annotations
@@ -162,6 +163,9 @@ def main() -> int:
     ap.add_argument("--child", help=argparse.SUPPRESS)
     ap.add_argument("--cases", default="oscillator-100,oscillator-1000")
     ap.add_argument("--timeout", type=float, default=900.0)
+    ap.add_argument("--variant", default="default", choices=list(acc.VARIANTS),
+                    help="pcsim's settings: a bench_accuracy.py variant (modal-100: the "
+                         "busbar's modal form)")
     ap.add_argument("--json", help="write every figure to this file")
     a = ap.parse_args()
     if a.child:
@@ -178,10 +182,10 @@ def main() -> int:
         if not ref:
             raise SystemExit(f"{case}: no reference (bench_accuracy.py --make-reference {case})")
         print(f"\n{case}: {acc.CASES[case][1]:g} m of busbar, {acc.CASES[case][2]:g} s simulated")
-        p = acc.run(case, {}, a.timeout)
+        p = acc.run(case, acc.VARIANTS[a.variant], a.timeout)
         p["code"] = "pcsim"
         results.append(p)
-        print(acc.line("pcsim", p, ref))
+        print(acc.line(f"pcsim ({a.variant})", p, ref))
         p_worst = max(abs(e) for e in acc.errors(p, ref).values()) if p.get("force") else None
         matched = None
         for h_ms in STEPS_MS:
