@@ -53,19 +53,30 @@ def fe_matrices(params: _core.BusbarParams):
     return (A0[nf:, :nf].tocsc(), A1[nf:, nf:].tocsc(), A0[nf:, nf:].tocsc(), f_s, beam)
 
 
+# The most modes the modal form keeps: its damping is a full matrix and the contact's row a
+# dense one, so beyond a few thousand modes the FE form's banded matrices are far cheaper.
+MAX_MODES = 4000
+
+
 def _modes_below(K, M, omega_c: float) -> tuple[np.ndarray, np.ndarray]:
     n = K.shape[0]
+    limit = omega_c**2 if omega_c < 1e150 else np.inf  # a cut-off above every mode: all
     if n <= _DENSE_MAX:
-        w2, V = scipy.linalg.eigh(K.toarray(), M.toarray(), subset_by_value=(-np.inf, omega_c**2))
-        return w2, V
+        if limit == np.inf:
+            return scipy.linalg.eigh(K.toarray(), M.toarray())
+        return scipy.linalg.eigh(K.toarray(), M.toarray(), subset_by_value=(-np.inf, limit))
     k = min(64, n - 2)
     while True:
         w2, V = spla.eigsh(K, k=k, M=M, sigma=0.0, which="LM")
         order = np.argsort(w2)
         w2, V = w2[order], V[:, order]
-        if w2[-1] > omega_c**2 or k >= n - 2:
-            keep = w2 <= omega_c**2
+        if w2[-1] > limit or k >= n - 2:
+            keep = w2 <= limit
             return w2[keep], V[:, keep]
+        if k >= MAX_MODES:
+            raise ValueError(f"more than {MAX_MODES} modes below the cut-off; the modal form "
+                             f"is meant for far fewer than the FE dofs ({n}): lower it, or "
+                             f"use the FE form (0)")
         k = min(2 * k, n - 2)
 
 
@@ -76,7 +87,22 @@ def _modal_data(key):
 
 
 def _build(params: _core.BusbarParams, cutoff_hz: float, correction: bool) -> dict:
+    try:
+        return _build_unchecked(params, cutoff_hz, correction)
+    except Exception as exc:  # LAPACK/ARPACK/SuperLU failures on absurd inputs: name the key
+        message = str(exc)
+        if message.startswith("busbar.modal_cutoff_hz: "):
+            raise ValueError(message) from None
+        raise ValueError(f"busbar.modal_cutoff_hz: the modal form of this busbar could not be "
+                         f"computed ({type(exc).__name__}: {message}); check its EI, masses "
+                         f"and supports, or use the FE form (0)") from None
+
+
+def _build_unchecked(params: _core.BusbarParams, cutoff_hz: float, correction: bool) -> dict:
     K, M, C, f_s, beam = fe_matrices(params)
+    if not (np.all(np.isfinite(K.data)) and np.all(np.isfinite(M.data))
+            and np.all(np.isfinite(C.data)) and np.all(np.isfinite(f_s))):
+        raise ValueError("busbar.modal_cutoff_hz: the busbar's matrices are not finite")
     nf = K.shape[0]
     omega_c = 2 * np.pi * cutoff_hz
     w2, Phi = _modes_below(K, M, omega_c)
@@ -86,9 +112,13 @@ def _build(params: _core.BusbarParams, cutoff_hz: float, correction: bool) -> di
         f1 = np.sqrt(max(lowest, 0.0)) / (2 * np.pi)
         raise ValueError(f"busbar.modal_cutoff_hz: no mode of the busbar below {cutoff_hz:g} Hz "
                          f"(its lowest is at {f1:.4g} Hz)")
-    if len(w2) > 4000:
-        raise ValueError(f"busbar.modal_cutoff_hz: {len(w2)} modes below {cutoff_hz:g} Hz; "
-                         f"the modal form is meant for far fewer than the FE dofs ({nf})")
+    if len(w2) > MAX_MODES:
+        raise ValueError(f"busbar.modal_cutoff_hz: {len(w2)} modes below {cutoff_hz:g} Hz, "
+                         f"over {MAX_MODES}; the modal form is meant for far fewer than the FE "
+                         f"dofs ({nf}): lower it, or use the FE form (0)")
+    if not (np.all(np.isfinite(w2)) and np.all(w2 > 0) and np.all(np.isfinite(Phi))):
+        raise ValueError("busbar.modal_cutoff_hz: the busbar's modes are not finite and "
+                         "positive (check its EI, masses and supports)")
     # the busbar's damping (Rayleigh on the beam elements, support dampers) in modal
     # coordinates: not diagonal, the support springs are in K but not in C
     Cm = Phi.T @ (C @ Phi)
@@ -123,6 +153,10 @@ def _build(params: _core.BusbarParams, cutoff_hz: float, correction: bool) -> di
             P = np.where(f[:, None] >= 0, Phi[np.maximum(f, 0)], 0.0)
             G[e] -= (P * inv_w2) @ P.T
         G = 0.5 * (G + G.transpose(0, 2, 1))
+    if not all(np.all(np.isfinite(a)) for a in (Cm, y_s, G)):
+        raise ValueError("busbar.modal_cutoff_hz: the modal form's damping, static deflection "
+                         "or residual flexibility is not finite (check the busbar's EI, masses "
+                         "and supports)")
     return {"omega": np.sqrt(w2), "damping": Cm, "shapes": Phi, "static_y": y_s,
             "flexibility": G.reshape(ne, 16)}
 

@@ -20,6 +20,7 @@ __all__ = ["config_error_from_core"]
 _SECTION_OF_PREFIX = {
     "busbar": "busbar",
     "busbar window": "busbar",
+    "busbar modes": "busbar",
     "moving force": "load",
     "oscillator": "oscillator",
     "contact": "contact",
@@ -30,6 +31,7 @@ _SECTION_OF_PREFIX = {
 # Field named by a prefix when the message itself names none.
 _DEFAULT_KEY = {
     "busbar window": "busbar.window_spans",
+    "busbar modes": "busbar.modal_cutoff_hz",
     "output_times": "simulation.output_interval",
 }
 _DOTTED = re.compile(r"([a-z_]+)\.([A-Za-z_][A-Za-z0-9_]*)$")
