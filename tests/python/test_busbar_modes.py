@@ -174,3 +174,21 @@ def test_core_refuses_inconsistent_mode_tables():
     p.modes = m
     with pytest.raises(ValueError, match="mode 1: omega must be > 0"):
         _core.Model().add_busbar("b", p)
+
+
+def test_extreme_cutoffs_keep_every_mode_or_name_the_field():
+    """A cut-off above every mode (up to the largest float) keeps them all; a failure of the
+    modal form's computation on an absurd busbar is a ConfigError naming the field, never
+    another exception (a cut-off of 1e300 Hz once overflowed omega^2 into an OverflowError)."""
+    import pcsim
+    base = {"busbar": {"n_spans": 1, "elements_per_span": 4}, "load": {"speed_kmh": 80.0},
+            "simulation": {"t_end": 0.01}}
+    for cutoff in (1e6, 1e300, 1.7976931348623157e308):
+        cfg = load_config_dict({**base, "busbar": {**base["busbar"], "modal_cutoff_hz": cutoff}})
+        p = _busbar_params(_values(cfg)["busbar"])
+        assert len(p.modes.omega) == 2 * 5  # free ends: every dof
+        assert pcsim.simulate(cfg).ok
+    bad = {**base, "busbar": {**base["busbar"], "modal_cutoff_hz": 100.0, "EI": 1e300}}
+    with pytest.raises(ConfigError) as info:
+        pcsim.simulate(bad)
+    assert info.value.errors[0][0] == "busbar.modal_cutoff_hz"
