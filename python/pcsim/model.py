@@ -137,7 +137,16 @@ def _pantograph(core, sy, p, origin, mount=None, **kw):
     from .pantograph import add_pantograph, geometry
 
     if p["model"] != "file":
-        return add_pantograph(core, sy, p, origin=origin, mount=mount, **kw)
+        try:
+            return add_pantograph(core, sy, p, origin=origin, mount=mount, **kw)
+        except ValueError as exc:
+            if mount is None or not str(exc).startswith("joint 'base_mount'"):
+                raise
+            # the bogie's static position is where the base is welded: with absurd masses
+            # or tire stiffnesses it is not representable (float spacing of a huge sag)
+            raise ValueError(f"vehicle: the pantograph's base cannot be welded to the front "
+                             f"bogie at its static position ({exc}); check the vehicle's "
+                             f"masses and tire stiffnesses") from None
     if kw:
         raise ValueError(f"pantograph.model = 'file': options {sorted(kw)} apply to the "
                          "built-in pantograph only")

@@ -109,8 +109,12 @@ class Pantograph:
 
 
 def _section(p, name):
-    return flexible.BeamSection.tube(p[f"{name}_diameter"], p[f"{name}_wall"], E=p["E"], G=p["G"],
-                                     rho=p["density"])
+    d, w = p[f"{name}_diameter"], p[f"{name}_wall"]
+    try:
+        return flexible.BeamSection.tube(d, w, E=p["E"], G=p["G"], rho=p["density"])
+    except (ValueError, OverflowError) as exc:  # extreme sizes: name the config key
+        raise ValueError(f"pantograph.{name}_diameter: the tube of diameter {d!r} m and wall "
+                         f"{w!r} m has no usable section ({exc})") from None
 
 
 @functools.lru_cache(maxsize=32)
