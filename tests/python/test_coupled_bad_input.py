@@ -49,3 +49,16 @@ def test_coarse_flexible_mesh_still_runs():
     constraint modes alone."""
     r = simulate(cfg(pantograph={"model": "rigid-flexible", "n_elements": 1}))
     assert r.ok, r.message
+
+
+@pytest.mark.parametrize("sections, key", [
+    # found by fuzzing: a section that overflows or vanishes, a car whose static sag is not
+    # representable where the pantograph is welded to the bogie
+    ({"pantograph": {"lower_frame_diameter": 1e300}}, "pantograph.lower_frame_diameter"),
+    ({"pantograph": {"steady_rod_wall": 1e-170}}, "pantograph.steady_rod_diameter"),
+    ({"vehicle": {"car_mass": 1e20}, "busbar": {"n_spans": 1, "elements_per_span": 1}}, "vehicle"),
+])
+def test_extreme_sizes_are_errors_naming_a_field(sections, key):
+    with pytest.raises(ConfigError) as info:
+        simulate(cfg(**sections))
+    assert info.value.errors[0][0] == key, info.value.errors
