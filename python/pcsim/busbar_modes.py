@@ -22,8 +22,6 @@ the two forms share their elements, supports and brackets.
 
 from __future__ import annotations
 
-import functools
-
 import numpy as np
 import scipy.linalg
 import scipy.sparse as sp
@@ -78,12 +76,6 @@ def _modes_below(K, M, omega_c: float) -> tuple[np.ndarray, np.ndarray]:
                              f"is meant for far fewer than the FE dofs ({n}): lower it, or "
                              f"use the FE form (0)")
         k = min(2 * k, n - 2)
-
-
-@functools.lru_cache(maxsize=8)
-def _modal_data(key):
-    frozen, cutoff_hz, correction = key
-    return _build(frozen(), cutoff_hz, correction)
 
 
 def _build(params: _core.BusbarParams, cutoff_hz: float, correction: bool) -> dict:
@@ -161,6 +153,9 @@ def _build_unchecked(params: _core.BusbarParams, cutoff_hz: float, correction: b
             "flexibility": G.reshape(ne, 16)}
 
 
+_CACHE: dict = {}  # modal data by the busbar's parameters, cut-off and correction
+
+
 def _key(p: _core.BusbarParams) -> tuple:
     s = tuple((q.x, q.stiffness, q.damping, q.mass, q.rotational_stiffness, q.rigid)
               for q in p.supports)
@@ -178,8 +173,12 @@ def modal_form(params: _core.BusbarParams, cutoff_hz: float,
     if params.window.enabled:
         raise ValueError("busbar.modal_cutoff_hz: the modal form cannot be windowed "
                          "(busbar.window_spans)")
-    key = _key(params)
-    d = _modal_data((_Frozen(params, key), float(cutoff_hz), bool(static_correction)))
+    key = (_key(params), float(cutoff_hz), bool(static_correction))
+    if key not in _CACHE:
+        if len(_CACHE) >= 8:
+            _CACHE.pop(next(iter(_CACHE)))  # the oldest
+        _CACHE[key] = _build(params, cutoff_hz, static_correction)
+    d = _CACHE[key]
     m = _core.BusbarModes()
     m.omega = d["omega"].tolist()
     m.damping = d["damping"].ravel().tolist()
@@ -187,19 +186,3 @@ def modal_form(params: _core.BusbarParams, cutoff_hz: float,
     m.static_y = d["static_y"].tolist()
     m.flexibility = d["flexibility"].ravel().tolist()
     return m
-
-
-class _Frozen:
-    """The busbar parameters as a cache key: equal by value, called for the parameters."""
-
-    def __init__(self, params, key):
-        self.params, self.key = params, key
-
-    def __call__(self):
-        return self.params
-
-    def __hash__(self):
-        return hash(self.key)
-
-    def __eq__(self, other):
-        return isinstance(other, _Frozen) and self.key == other.key

@@ -98,7 +98,7 @@ def _busbar_params(b: Mapping[str, Any], load: Mapping[str, Any] | None = None,
         line.y = [float(y) for y in brackets[2]]
         p.brackets = line
     if b.get("modal_cutoff_hz", 0.0) > 0:
-        from .busbar_modes import modal_form
+        from .busbar_modes import modal_form  # here: an FE run never imports SciPy
         p.modes = modal_form(p, b["modal_cutoff_hz"])
     return p
 
@@ -166,7 +166,7 @@ def _add_pantograph(model: _core.Model, beam: Any, v: Mapping[str, Mapping[str, 
                     preload: float | None = None, source: str | None = None, **kw: Any):
     """Pantograph on a fixed base whose strip touches the busbar at load.x0 at t = 0; the
     busbar surface is at y = strip height + contact.gap0 (touching by default)."""
-    from .pantograph import add_pantograph, geometry
+    from .pantograph import geometry
 
     p = dict(v["pantograph"], _source=source)  # _source: where model_file is relative to
     if preload is not None:
@@ -283,7 +283,7 @@ def _add_vehicle(model: _core.Model, beam: Any, v: Mapping[str, Mapping[str, Any
     """Car with the pantograph on its front bogie; the strip touches the busbar at load.x0.
     `at_rest`: the same model with zero speed (its static equilibrium is the start state of
     the moving one, see simulate)."""
-    from .pantograph import add_pantograph, geometry
+    from .pantograph import geometry
     from .vehicle import add_vehicle
 
     p = dict(v["pantograph"], _source=source)  # _source: where model_file is relative to

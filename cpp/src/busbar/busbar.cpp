@@ -160,8 +160,8 @@ bool Busbar::surface(double x_line, SurfacePoint& sp) const {
   Index e;
   double xi;
   sp.on = locate(x_line, e, xi);
-  sp.iy.clear(), sp.iv.clear(), sp.N.clear(), sp.dN.clear();
-  sp.w0 = sp.w0_slope = sp.R = sp.R_slope = 0;
+  sp.w0 = sp.w0_slope = sp.R = 0;
+  if (!sp.on || !modal()) sp.iy.clear(), sp.iv.clear(), sp.N.clear(), sp.dN.clear();
   if (!sp.on) return false;
   std::array<double, 4> N, dN;
   hermite(xi, element_length(e), N, dN);
@@ -178,8 +178,11 @@ bool Busbar::surface(double x_line, SurfacePoint& sp) const {
     return true;
   }
   const Index n = n_modes_;
-  sp.iy.resize(n), sp.iv.resize(n), sp.N.assign(n, 0.0), sp.dN.assign(n, 0.0);
-  for (Index k = 0; k < n; ++k) sp.iy[k] = offset() + k, sp.iv[k] = offset() + n + k;
+  if (static_cast<Index>(sp.iy.size()) != n || sp.iy[0] != offset()) {
+    sp.iy.resize(n), sp.iv.resize(n);
+    for (Index k = 0; k < n; ++k) sp.iy[k] = offset() + k, sp.iv[k] = offset() + n + k;
+  }
+  sp.N.assign(n, 0.0), sp.dN.assign(n, 0.0);
   const double* G = &p_.modes.flexibility[16 * e];
   for (int i = 0; i < 4; ++i) {
     const Index d = 2 * e + i;
@@ -187,10 +190,7 @@ bool Busbar::surface(double x_line, SurfacePoint& sp) const {
     sp.w0_slope += dN[i] * node_static_[d];
     const double* phi = &node_shapes_[d * n];
     for (Index k = 0; k < n; ++k) sp.N[k] += N[i] * phi[k], sp.dN[k] += dN[i] * phi[k];
-    for (int j = 0; j < 4; ++j) {
-      sp.R += N[i] * G[4 * i + j] * N[j];
-      sp.R_slope += 2 * dN[i] * G[4 * i + j] * N[j];  // G symmetric
-    }
+    for (int j = 0; j < 4; ++j) sp.R += N[i] * G[4 * i + j] * N[j];
   }
   return true;
 }

@@ -18,9 +18,8 @@ MovingForce::MovingForce(std::string name, const Busbar& beam, double x0, double
 }
 
 void MovingForce::residual(double t, const double*, const double*, double* r) const {
-  SurfacePoint sp;
-  if (!beam_.surface(x0_ + speed_ * t, sp)) return;
-  for (size_t k = 0; k < sp.iv.size(); ++k) r[sp.iv[k]] -= force_ * sp.N[k];
+  if (!beam_.surface(x0_ + speed_ * t, surf_)) return;
+  for (size_t k = 0; k < surf_.iv.size(); ++k) r[surf_.iv[k]] -= force_ * surf_.N[k];
 }
 
 std::vector<OutputInfo> MovingForce::outputs() const {
@@ -281,6 +280,7 @@ void PenaltyContact::jacobian_direct(double t, const double* y, JacobianSink& J)
     for (size_t i = 0; i < sp.iv.size(); ++i) J.add(sp.iv[i], col[j], -sp.N[i] * dF[j]);
   }
 }
+
 void PenaltyContact::roots(double t, const double* y, const double*, double* g) const {
   const State s = evaluate(t, y);
   g[0] = s.d;

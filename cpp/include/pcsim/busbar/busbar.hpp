@@ -74,11 +74,11 @@ struct BusbarModes {
 
 // What a load sees of the busbar at a point: w = w0 + sum_k N[k] y[iy[k]], its material rate
 // (the point moving at c) c w0_slope + sum_k (N[k] y[iv[k]] + c dN[k] y[iy[k]]), a force F on
-// the busbar adds -F N[k] to row iv[k]; R and R_slope: the residual flexibility (modal form),
-// the extra deflection R F under the contact's own force.
+// the busbar adds -F N[k] to row iv[k]; R: the residual flexibility (modal form), the extra
+// deflection R F under the contact's own force.
 struct SurfacePoint {
   bool on = false;
-  double w0 = 0, w0_slope = 0, R = 0, R_slope = 0;
+  double w0 = 0, w0_slope = 0, R = 0;
   std::vector<Index> iy, iv;
   std::vector<double> N, dN;
 };
@@ -111,7 +111,8 @@ class Busbar : public Component {
   Index size() const override { return modal() ? 2 * n_modes_ : 2 * n_free_; }
   bool modal() const { return n_modes_ > 0; }
   Index n_modes() const { return n_modes_; }
-  // The busbar at line position x (false off the busbar): sp's vectors are refilled in place.
+  // The busbar at line position x (false off the busbar): sp is refilled in place (the modal
+  // form's unknown indices, the same at every call, only when they are not there yet).
   bool surface(double x, SurfacePoint& sp) const;
   // Every unknown pair (iy, iv) a surface point may name, for a fixed Jacobian pattern.
   void surface_unknowns(std::vector<Index>& iy, std::vector<Index>& iv) const;

@@ -21,6 +21,7 @@ class MovingForce : public Component {
  private:
   const Busbar& beam_;
   double x0_, speed_, force_;
+  mutable SurfacePoint surf_;  // the busbar's point, refilled in place at every residual
 };
 
 struct OscillatorParams {
