@@ -152,18 +152,46 @@ struct Pose {
   const T* qf = nullptr;
 };
 
-template <class T>
-Pose<T> pose_of(bool moving, int nf, const T* q) {
+// rot(p): the rotation matrix of the Euler parameters p
+template <class T, class Rot>
+Pose<T> pose_with(bool moving, int nf, const T* q, Rot rot) {
   Pose<T> ps;
   ps.moving = moving;
   ps.nf = nf;
   if (moving) {
     ps.r = {q[0], q[1], q[2]};
     ps.p = {q[3], q[4], q[5], q[6]};
-    ps.A = rotation(ps.p);
+    ps.A = rot(ps.p);
     ps.qf = q + 7;
   }
   return ps;
+}
+template <class T>
+Pose<T> pose_of(bool moving, int nf, const T* q) {
+  return pose_with(moving, nf, q, [](const V4<T>& p) { return rotation(p); });
+}
+
+// pose_of for a body whose q's are the residual's inner duals, q[k] = variable in slot first + k:
+// its rotation matrix depends on the four Euler parameters alone, so it is formed on 4-wide
+// duals and placed in their slots. The kQ-wide product rule gives the same numbers in those
+// slots (every operation acts slot by slot) and zeros in the others, at several times the
+// cost: this was the joints' hottest kernel in the residual.
+template <int kQ>
+Pose<ad::Dual<double, kQ>> seeded_pose(bool moving, int nf, const ad::Dual<double, kQ>* q,
+                                       int first) {
+  using D = ad::Dual<double, kQ>;
+  using D4 = ad::Dual<double, 4>;
+  return pose_with(moving, nf, q, [first](const V4<D>& p) {
+    const M3<D4> A4 = rotation(V4<D4>{D4::variable(p[0].v, 0), D4::variable(p[1].v, 1),
+                                      D4::variable(p[2].v, 2), D4::variable(p[3].v, 3)});
+    M3<D> A;
+    for (int i = 0; i < 3; ++i)
+      for (int j = 0; j < 3; ++j) {
+        A[i][j] = D(A4[i][j].v);
+        for (int k = 0; k < 4; ++k) A[i][j].d[first + 3 + k] = A4[i][j].d[k];
+      }
+    return A;
+  });
 }
 
 // A marker on a (possibly flexible) body: its position in the body frame s(q_f), the modal
@@ -200,7 +228,7 @@ V3<T> shape_times(const std::vector<double>& sh, int nf, const T* q) {
   V3<T> v{T(0.0), T(0.0), T(0.0)};
   if (sh.empty()) return v;
   for (int i = 0; i < 3; ++i)
-    for (int j = 0; j < nf; ++j) v[i] = v[i] + T(sh[i * nf + j]) * q[j];
+    for (int j = 0; j < nf; ++j) v[i] = v[i] + sh[i * nf + j] * q[j];  // scalar times dual
   return v;
 }
 
@@ -526,7 +554,7 @@ class JointElement : public ElementT<JointElement> {
       std::array<D, 7 + kMaxModes> qi, qj;
       for (int k = 0; k < nqi; ++k) qi[k] = D::variable(y[oi + k], k);
       for (int k = 0; k < nqj; ++k) qj[k] = D::variable(y[oj + k], nqi + k);
-      phi(pose_of<D>(mi_, nfi_, qi.data()), pose_of<D>(mj_, nfj_, qj.data()),
+      phi(seeded_pose<kQ>(mi_, nfi_, qi.data(), 0), seeded_pose<kQ>(mj_, nfj_, qj.data(), nqi),
           D::variable(S(t), tvar), ph);
     } else {
       // the layout of Dual<S, kQ> with S narrowed to the q's (t is no unknown): every

@@ -43,6 +43,13 @@ struct Dual {
     for (int k = 0; k < N; ++k) r.d[k] = a.d[k] * b.v + a.v * b.d[k];
     return r;
   }
+  // a constant times a dual: the product rule's zero terms left out (the same numbers)
+  friend Dual operator*(double c, const Dual& b) {
+    Dual r(c * b.v);
+    for (int k = 0; k < N; ++k) r.d[k] = c * b.d[k];
+    return r;
+  }
+  friend Dual operator*(const Dual& a, double c) { return c * a; }
   friend Dual operator/(const Dual& a, const Dual& b) {
     const S inv = S(1.0) / b.v;
     Dual r(a.v * inv);
