@@ -95,7 +95,7 @@ bench: install
 	$(PY) benchmarks/bench_sweep.py
 
 docs: install
-	$(PY) -m pcsim.config.docs docs/config.md
+	$(PY) -m pcsim.config docs/config.md
 
 clean:
 	rm -rf $(BUILD) out

@@ -245,8 +245,8 @@ def bracket_line(v: Mapping[str, Mapping[str, Any]], profiles) -> tuple[float, f
     if v["track_beam"]["busbar_mounting"] == "fixed" or profiles is None:
         return None
     veh = v["vehicle"]
-    dx = v["track"]["dx"]
     lateral = [profiles[(s, side)] for s in ("guiding", "stabilizing") for side in ("left", "right")]
+    dx = min(p.dx for p in lateral)  # the profiles' own grid (the run's: track.dx)
     x0 = min(p.x0 for p in lateral)
     x1 = max(p.x_end for p in lateral)
     x = x0 + dx * np.arange(int(np.floor((x1 - x0) / dx + 1e-9)) + 1)

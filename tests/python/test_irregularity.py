@@ -422,3 +422,27 @@ GOOD = dict(length=100.0, dx=0.1, n_min=0.05, n_max=4.0, seed=1)
 def test_bad_input_raises_value_error_naming_the_argument(call, arg):
     with pytest.raises(ValueError, match=f"^{arg}:"):
         call()
+
+
+@pytest.mark.independent
+def test_default_sampling_follows_the_shortest_generated_wavelength():
+    """The tires read a profile by SampledProfile's cubic Hermite interpolation. At the default
+    track.dx it reproduces a sinusoid of the shortest generated wavelength (1 / track.n_max)
+    within 0.1 % of its amplitude between the samples, against the sinusoid itself (measured
+    0.05 %); the earlier default of 5 samples per wavelength (dx = 0.05 m) was 5 % off, and
+    the error falls like dx^3 (the slopes are central differences, of second order), which
+    this check also asserts (measured 8.4x from 2 dx to dx)."""
+    from pcsim.config import SCHEMA
+
+    track = {k: SCHEMA.param(f"track.{k}").default for k in ("dx", "n_max")}
+    lam = 1.0 / track["n_max"]
+
+    def worst(dx):
+        x = np.arange(0.0, 20 * lam + 1e-12, dx)
+        prof = irr.SampledProfile(0.0, dx, np.sin(2 * np.pi * x / lam))
+        xf = np.linspace(2 * lam, 18 * lam, 20001)  # inside: the slopes' end formula aside
+        return np.max(np.abs(prof.evaluate(xf) - np.sin(2 * np.pi * xf / lam)))
+
+    assert worst(track["dx"]) < 1e-3
+    assert worst(0.05) > 0.04  # what the check would have caught
+    assert 6 < worst(2 * track["dx"]) / worst(track["dx"]) < 11  # third order

@@ -765,8 +765,13 @@ TRACK = Section(
            "wavelengths up to 50 m (about two spans).", gt=0.0),
         _f("n_max", "1/m", 4.0, "Highest spatial frequency generated. Default: assumed, "
            "0.25 m wavelengths (shorter ones are filtered by the tire contact patch).", gt=0.0),
-        _f("dx", "m", 0.05, "Profile sampling step. Default: assumed, 5 samples per shortest "
-           "wavelength.", gt=0.0),
+        _f("dx", "m", 0.0125, "Profile sampling step. Default: 20 samples per shortest "
+           "wavelength (n_max = 4/m): the tires read the profile by cubic Hermite "
+           "interpolation (C1), which then follows a sinusoid of that wavelength within "
+           "0.05 % of its amplitude (5 samples, dx = 0.05 m: 5 %), and its curvature jumps "
+           "at the samples, kinks in the tire forces' rates that IDA's error test resolves "
+           "step by step, are 2.7x smaller (car at 80 km/h: 10-11 % fewer steps; README).",
+           gt=0.0),
         Param("method", str, "-", default="ifft", choices=("ifft", "harmonic"), doc=(
             "Generator: inverse FFT (default) or harmonic superposition.")),
         Param("seed", int, "-", default=1, ge=0, doc="Random seed (numpy.random.Generator)."),
