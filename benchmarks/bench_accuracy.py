@@ -86,8 +86,10 @@ def make_config(case: str, solver: dict):
             "busbar.probes": [], "simulation.t_end": t_end, "load.speed_kmh": 80.0,
             "busbar.window_spans": window}
     if model == "car":
+        # track.dx: the step the stored references were made at (the default before
+        # 2026-12-23); drop it when the references are made again (--make-reference)
         over.update({"load.kind": "vehicle", "pantograph.model": "rigid-flexible",
-                     "track.seed": 1})
+                     "track.seed": 1, "track.dx": 0.05})
     # a variant's keys: solver options, or dotted config keys (the busbar's modal form)
     over.update({(k if "." in k else f"solver.{k}"): v for k, v in solver.items()})
     return base.with_overrides(over)
