@@ -71,11 +71,8 @@ def run(case: str, options: dict) -> dict:
 
     kind, speed = CASES[case]
     model_keys = {k: v for k, v in options.items() if "." in k}  # dotted: config keys
-    # track.dx: the step the stored references were made at (the default before 2026-12-23);
-    # drop it when the references are made again (--make-reference)
     cfg = load_config(str(CONFIG), overrides={"pantograph.model": kind, "load.speed_kmh": speed,
-                                              "busbar.n_spans": 6, "track.dx": 0.05,
-                                              **model_keys})
+                                              "busbar.n_spans": 6, **model_keys})
     o = solver_options(cfg)
     for k, v in options.items():
         if k not in model_keys:
