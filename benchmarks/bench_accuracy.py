@@ -7,7 +7,8 @@ Prints figures and errors; it is a benchmark, not a test (nothing here asserts).
 Cases: the two-mass oscillator of examples/oscillator_multispan.toml (0.25 m elements,
 supports every 10 m, pinned ends, 80 km/h from x0 = 0.5 m) on busbars of 100 m, 1 km and
 10 km; the car of examples/chongqing_line3.toml's model (load.kind = 'vehicle', rigid-flexible
-pantograph, Table 2 irregularity, seed 1) on the same busbar, 100 m and 1 km. Every case of
+pantograph, Table 2 irregularity, seed 1) on the same busbar, 100 m, 1 km and 10 km (the
+10 km one compared with the 1 km reference, see STAND_IN). Every case of
 one model simulates the same motion over the same time (the oscillator 3 s, the car 1.5 s:
 the first 67 m / 33 m of the line), so the lengths differ only in how many busbar unknowns
 lie ahead of the contact, nearly all of them at rest: exactly what an RMS error norm divides
@@ -63,11 +64,17 @@ CASES = {
     "oscillator-10000": ("oscillator", 10000.0, 3.0),
     "car-100": ("car", 100.0, 1.5),
     "car-1000": ("car", 1000.0, 1.5),
+    "car-10000": ("car", 10000.0, 1.5),
     # full crossings in the 14-span busbar window (busbar.window_spans; its cost per simulated
     # second does not depend on the length): issue 14's wall time per km from 1 to 10 km
     "window-1000": ("oscillator", 1000.0, 0.0, 14),
     "window-10000": ("oscillator", 10000.0, 0.0, 14),
 }
+# The 10 km car's reference run would take hours; its motion is the 1 km car's, and within
+# the 1.5 s the busbar beyond 1 km does not act on the contact to the references' accuracy:
+# the oscillator's own 1 km and 10 km references (same motion over 3 s) are printed beside
+# it as the measure of that (they agree within 2e-8).
+STAND_IN = {"car-10000": ("car-1000", ("oscillator-1000", "oscillator-10000"))}
 REFERENCE = {"rtol": 1e-8, "atol": 1e-11}
 TIGHTER = {"rtol": 1e-9, "atol": 1e-12}
 VARIANTS = {"default": {}, "rms": {"error_norm": "rms"},
@@ -86,10 +93,8 @@ def make_config(case: str, solver: dict):
             "busbar.probes": [], "simulation.t_end": t_end, "load.speed_kmh": 80.0,
             "busbar.window_spans": window}
     if model == "car":
-        # track.dx: the step the stored references were made at (the default before
-        # 2026-12-23); drop it when the references are made again (--make-reference)
         over.update({"load.kind": "vehicle", "pantograph.model": "rigid-flexible",
-                     "track.seed": 1, "track.dx": 0.05})
+                     "track.seed": 1})
     # a variant's keys: solver options, or dotted config keys (the busbar's modal form)
     over.update({(k if "." in k else f"solver.{k}"): v for k, v in solver.items()})
     return base.with_overrides(over)
@@ -230,9 +235,19 @@ def main() -> int:
     for case in names(a.cases):
         model, length, t_end = CASES[case][:3]
         ref = refs.get(case)
+        stand_in = None
+        if ref is None and case in STAND_IN and STAND_IN[case][0] in refs:
+            stand_in, (short, long_) = STAND_IN[case]
+            ref = refs[stand_in]
         span = f"{t_end:g} s simulated" if t_end > 0 else "full crossing"
         win = f" ({CASES[case][3]}-span window)" if len(CASES[case]) > 3 else ""
         print(f"\n{case}: {model} on {length:g} m of busbar{win}, {span}")
+        if stand_in:
+            lr = [refs.get(c) for c in (short, long_)]
+            d = (max(abs(lr[1]["force"][k] / lr[0]["force"][k] - 1) for k in STATS)
+                 if all(lr) else float("nan"))
+            print(f"  reference: {stand_in}'s (same motion, the busbar beyond its length at "
+                  f"rest; {short} and {long_}'s references differ by {d:.1e} at most)")
         if ref:
             gap = ref.get("tighter")
             print(f"  reference rtol {ref['solver']['rtol']:g} atol {ref['solver']['atol']:g} "

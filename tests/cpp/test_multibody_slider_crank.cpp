@@ -97,7 +97,6 @@ int main() {
 
   // pcsim's multibody solver policy too: a new iteration matrix once cj moved 5 %, the
   // partials kept for up to 50 steps (SolverOptions::jacobian_reuse_steps); the same answer
-  long steps_fresh = 0;
   for (const int reuse : {0, 50}) {
     SolverOptions opt;
     opt.rtol = 1e-11;
@@ -147,18 +146,37 @@ int main() {
                 worst_exact, printed_equal, entries, drift, r.stats.steps, reuse,
                 r.stats.jacobian_evals, r.stats.jacobian_fresh, r.stats.nonlinear_failures);
     if (reuse > 0) {
-      // measured: 2 152 steps and 31 Newton failures (each answered by fresh partials)
-      // against 2 125 and 20 with fresh Jacobians: the crank turns a full circle, so its
-      // Jacobian changes within 50 steps; the car's vibrations about equilibrium do not
-      CHECK(r.stats.steps < 1.1 * steps_fresh, "reused: %ld steps, fresh: %ld", r.stats.steps,
-            steps_fresh);
       CHECK(r.stats.jacobian_fresh * 2 < r.stats.jacobian_evals, "reused: %ld fresh of %ld",
             r.stats.jacobian_fresh, r.stats.jacobian_evals);
     } else {
       CHECK(r.stats.jacobian_fresh == r.stats.jacobian_evals, "fresh: %ld of %ld",
             r.stats.jacobian_fresh, r.stats.jacobian_evals);
-      steps_fresh = r.stats.steps;
     }
   }
+  // What reuse costs in steps: the crank turns a full circle, so its Jacobian changes within
+  // 50 steps (the car's vibrations about equilibrium do not). One run's step count moves by
+  // +-10 % with rtol alone (1e-11: 2 078 fresh, 2 308 reused; 9e-12: 2 082 and 2 107), so
+  // the comparison sums over seven tolerances (measured: reuse 1.02x the fresh steps; before
+  // the multibody Jacobian pattern was pruned to its structural nonzeros, 0.98x).
+  long sum_steps[2] = {0, 0};
+  for (const double rtol : {7e-12, 8e-12, 9e-12, 1e-11, 1.1e-11, 1.25e-11, 1.5e-11})
+    for (const int reuse : {0, 50}) {
+      SolverOptions opt;
+      opt.rtol = rtol;
+      opt.atol = 1e-12;
+      opt.t_end = 10.0;
+      opt.output_interval = 0.25;
+      opt.static_equilibrium = false;
+      opt.jacobian_reuse_steps = reuse;
+      if (reuse > 0) opt.delta_cj_setup = 0.05;
+      Integrator integ(model, opt);
+      Result r = integ.run();
+      CHECK(r.status == "ok", "rtol %g reuse %d: %s", rtol, reuse, r.message.c_str());
+      sum_steps[reuse > 0] += r.stats.steps;
+    }
+  std::printf("slider-crank over seven rtols: %ld steps with fresh Jacobians, %ld reused\n",
+              sum_steps[0], sum_steps[1]);
+  CHECK(sum_steps[1] < 1.1 * sum_steps[0], "reused: %ld steps, fresh: %ld", sum_steps[1],
+        sum_steps[0]);
   return pcsim_report("test_multibody_slider_crank");
 }

@@ -61,3 +61,46 @@ def test_negative_reuse_is_refused():
     o.jacobian_reuse_steps = -1
     with pytest.raises(ValueError, match="jacobian_reuse_steps"):
         _core.Integrator(_core.Model(), o)
+
+
+def test_car_jacobian_pattern_is_the_structural_one_and_complete():
+    """The multibody bodies', joints' and forces' Jacobian pattern holds their structural
+    nonzeros only (found once by probing their automatic differentiation; a full block per
+    element made KLU factor the half that are identically zero), and nothing is missing: the
+    car with the rigid-flexible pantograph, at a moving state off equilibrium, against central
+    differences of its residual, every entry of the dense matrix. Of its body's velocities a
+    body's kinematic row x' - v_x + (Phi_q^T mu)_x = 0 holds v_x alone (with full blocks, all
+    6 + modes of them)."""
+    import scipy.sparse as sp
+
+    cfg = load_config_dict({**CAR, "pantograph": {"model": "rigid-flexible"},
+                            "busbar": {"n_spans": 3}})
+    calib = calibrate_preload(cfg)
+    model = build_model(cfg, preload=calib["preload"], track=calib["track"])
+    model.finalize()
+    n = model.size
+    rng = np.random.default_rng(5)
+    y = np.asarray(calib["state"]) + 1e-4 * rng.standard_normal(n)
+    yp = 1e-2 * rng.standard_normal(n)
+    t, cj = 0.21, 300.0
+    data, indices, indptr = model.jacobian(t, y, yp, cj)
+    P = sp.csc_matrix((np.ones_like(data), indices, indptr), shape=(n, n)).tocsr()
+    J = sp.csc_matrix((data, indices, indptr), shape=(n, n)).toarray()
+    fd = np.zeros((n, n))
+    for j in range(n):
+        h = 1e-6 * max(1.0, abs(y[j]))
+        e = np.zeros(n)
+        e[j] = h
+        fd[:, j] = (np.asarray(model.residual(t, y + e, yp + cj * e))
+                    - np.asarray(model.residual(t, y - e, yp - cj * e))) / (2 * h)
+    assert np.all(np.isfinite(J))
+    scale = np.maximum(np.abs(fd).max(axis=1, keepdims=True), 1.0)
+    err = np.abs(J - fd) / scale
+    assert err.max() < 1e-5, np.unravel_index(np.argmax(err), err.shape)
+    for mbs in model.multibody_systems():
+        for b in range(mbs.n_bodies):
+            q, u = mbs.q_index(b), mbs.u_index(b)
+            rates = range(u, u + 6 + mbs.n_modes(b))
+            for k in range(3):
+                cols = P.indices[P.indptr[q + k]:P.indptr[q + k + 1]]
+                assert [c for c in cols if c in rates] == [u + k], (b, k, cols)

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <random>
 #include <stdexcept>
 #include <tuple>
 #include <type_traits>
@@ -253,11 +254,18 @@ class Element {
  public:
   virtual ~Element() = default;
   std::vector<Index> idx;  // global unknowns = rows of the element, in local order
+  // Structural nonzeros of the element's Jacobian, row-major over idx (empty: the full block)
+  std::vector<char> structure;
   virtual void eval(double t, const double* y, const double* yp, double* r) const = 0;
   virtual void eval(double t, const AD16* y, const AD16* yp, AD16* r) const = 0;
   virtual void eval(double t, const AD40* y, const AD40* yp, AD40* r) const = 0;
   virtual void eval(double t, const AD62* y, const AD62* yp, AD62* r) const = 0;
   virtual void eval(double t, const AD* y, const AD* yp, AD* r) const = 0;
+  // True if which unknowns the residual depends on never switches with the state (no branch
+  // on an unknown): its Jacobian's structure can then be found once, by probing.
+  virtual bool fixed_structure() const { return false; }
+  // Otherwise: whether local row a may ever be nonzero (it then depends on every unknown).
+  virtual bool row_written(int /*a*/) const { return true; }
 };
 
 namespace {
@@ -384,6 +392,7 @@ void inertia_forces(const Invariants& I, const M3<S>& A, const S* qf, const V3<S
 // Euler normalisation. Local unknowns: q (7 + nf), u (6 + nf), mu_n (1).
 class BodyElement : public ElementT<BodyElement> {
  public:
+  bool fixed_structure() const override { return true; }
   BodyElement(const BodyParams& b, const V3<double>& g) : I_(invariants(b)), g_(g) {}
   template <class S>
   void run(double, const S* y, const S* yp, S* r) const {
@@ -416,6 +425,7 @@ class BodyElement : public ElementT<BodyElement> {
 // mu (m).
 class JointElement : public ElementT<JointElement> {
  public:
+  bool fixed_structure() const override { return true; }
   JointElement(const JointParams& jp, const BodyParams* bi, const BodyParams* bj)
       : jp_(jp), m_(n_rows(jp.type)) {
     mi_ = bi != nullptr;
@@ -688,6 +698,7 @@ void apply_force(const MarkerShape& ms, int nf, const V3<S>& s, const M3<S>& A, 
 // Force element on the u rows of one or two bodies. Local unknowns: body i's block, body j's.
 class ForceElement : public ElementT<ForceElement> {
  public:
+  bool fixed_structure() const override { return true; }
   ForceElement(const ForceParams& f, const BodyParams* bi, const BodyParams* bj) : f_(f) {
     mi_ = bi != nullptr;
     mj_ = bj != nullptr && !f.point_force;
@@ -771,6 +782,8 @@ void profile_at(const Profile* pr, const S& x, S& h, S& dh) {
 // Tire forces of one wheel on its body. Local unknowns: the body block.
 class TireElement : public ElementT<TireElement> {
  public:
+  // the wheel's u rows and, on a flexible girder, the two force rows; never the q rows
+  bool row_written(int a) const override { return (a >= 7 && a < 13) || a == 15 || a == 17; }
   // linked: the surface is carried by a flexible girder; local unknowns 13..17 are then its
   // displacement along the tire's normal at the contact, that displacement's material rate,
   // the tire's force along the girder's deflection direction `own`, the surface's velocity
@@ -1050,6 +1063,50 @@ void MultibodySystem::initial_guess(double* y) const {
   }
 }
 
+namespace {
+// The structural nonzeros of an element's Jacobian, nz[a * n + k] for row a and unknown k:
+// its automatic-differentiation partials by y and by y' at two generic points (pseudo-random
+// with a fixed seed, so the pattern is the same every run), where a partial that is not
+// identically zero is nonzero (so is a NaN; in a row with an infinite entry every nonzero
+// one counts). Full local blocks made KLU factor the half of them that are structurally
+// zero (a joint's position rows do not depend on the velocities, a body's kinematic rows on
+// no velocity but their own).
+template <class ADn>
+std::vector<char> structural_entries(const Element& e) {
+  const int n = static_cast<int>(e.idx.size());
+  std::vector<char> nz(static_cast<size_t>(n) * n, 0);
+  std::mt19937 gen(20261223);
+  std::uniform_real_distribution<double> mag(0.5, 1.5);
+  std::vector<ADn> yl(n), ypl(n), rl(n);
+  std::vector<double> yv(n), ypv(n);
+  for (int probe = 0; probe < 2; ++probe) {
+    for (int k = 0; k < n; ++k) {
+      yv[k] = (gen() & 1 ? 1.0 : -1.0) * mag(gen);
+      ypv[k] = (gen() & 1 ? 1.0 : -1.0) * mag(gen);
+    }
+    for (int by_rate = 0; by_rate < 2; ++by_rate) {
+      for (int k = 0; k < n; ++k) {
+        yl[k] = by_rate ? ADn(yv[k]) : ADn::variable(yv[k], k);
+        ypl[k] = by_rate ? ADn::variable(ypv[k], k) : ADn(ypv[k]);
+      }
+      e.eval(0.37 + probe, yl.data(), ypl.data(), rl.data());
+      for (int a = 0; a < n; ++a) {
+        // below 1e-13 of the row's largest: the round-off of an identically zero partial
+        // (e.g. 1e-19 against 1), which would make the pattern depend on the machine
+        double big = 0;
+        for (int k = 0; k < n; ++k) big = std::max(big, std::abs(rl[a].d[k]));
+        for (int k = 0; k < n; ++k) {
+          const double d = rl[a].d[k];
+          if (d != 0.0 && (!std::isfinite(d) || !std::isfinite(big) || std::abs(d) > 1e-13 * big))
+            nz[a * n + k] = 1;
+        }
+      }
+    }
+  }
+  return nz;
+}
+}  // namespace
+
 void MultibodySystem::build_elements() const {
   if (built_offset_ == offset() && !elements_.empty()) return;
   elements_.clear();
@@ -1092,16 +1149,36 @@ void MultibodySystem::build_elements() const {
       for (int k = 0; k < 5; ++k) e->idx.push_back(lk.owner->offset() + lk.local + k);
     elements_.push_back(std::move(e));
   }
-  for (auto& e : elements_)
-    if (e->idx.size() > static_cast<size_t>(kMaxLocal)) throw std::logic_error("element too large");
+  for (auto& e : elements_) {
+    const size_t n = e->idx.size();
+    if (n > static_cast<size_t>(kMaxLocal)) throw std::logic_error("element too large");
+    if (!e->fixed_structure()) {  // tires: contact on or off changes what they depend on
+      e->structure.assign(n * n, 0);
+      for (size_t a = 0; a < n; ++a)
+        if (e->row_written(static_cast<int>(a))) std::fill_n(e->structure.begin() + a * n, n, 1);
+      continue;
+    }
+    e->structure = n <= 16 ? structural_entries<AD16>(*e)
+                   : n <= 40 ? structural_entries<AD40>(*e)
+                   : n <= static_cast<size_t>(kMidLocal) ? structural_entries<AD62>(*e)
+                                                         : structural_entries<AD>(*e);
+  }
   built_offset_ = offset();
 }
 
+
 void MultibodySystem::pattern(PatternBuilder& p) const {
   build_elements();
-  for (auto& e : elements_)
-    p.add_block(e->idx.data(), static_cast<int>(e->idx.size()), e->idx.data(),
-                static_cast<int>(e->idx.size()));
+  for (auto& e : elements_) {
+    const int n = static_cast<int>(e->idx.size());
+    if (e->structure.empty()) {
+      p.add_block(e->idx.data(), n, e->idx.data(), n);
+      continue;
+    }
+    for (int a = 0; a < n; ++a)
+      for (int k = 0; k < n; ++k)
+        if (e->structure[a * n + k] && e->idx[a] >= 0 && e->idx[k] >= 0) p.add(e->idx[a], e->idx[k]);
+  }
 }
 
 void MultibodySystem::residual(double t, const double* y, const double* yp, double* r) const {
@@ -1127,9 +1204,12 @@ void element_jacobian(const Element& e, double t, const double* y, const double*
     ypl[k].d[k] = cj;  // seeds dF/dy + cj dF/dy' in one pass
   }
   e.eval(t, yl.data(), ypl.data(), rl.data());
+  // outside the structure a partial is round-off of an identically zero one
+  const bool all = e.structure.empty();
   for (int a = 0; a < n; ++a)
     for (int k = 0; k < n; ++k)
-      if (rl[a].d[k] != 0.0) J.add(e.idx[a], e.idx[k], rl[a].d[k]);
+      if (rl[a].d[k] != 0.0 && (all || e.structure[a * n + k]))
+        J.add(e.idx[a], e.idx[k], rl[a].d[k]);
 }
 }  // namespace
 
