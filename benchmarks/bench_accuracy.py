@@ -216,7 +216,7 @@ def main() -> int:
             if r.get("status") == "ok":
                 r["commit"] = commit
                 refs = load_refs()  # as stored now: another run may have added to it
-                refs[case] = {**refs.get(case, {}), **r}
+                refs[case] = r  # a new reference: an older one's `tighter` check is stale
                 save_refs(refs)
         for case in names(a.check_reference or ""):
             if case not in refs:
