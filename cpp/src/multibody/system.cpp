@@ -149,7 +149,9 @@ struct Pose {
   int nf = 0;
   V3<T> r{T(0.0), T(0.0), T(0.0)};
   V4<T> p{T(1.0), T(0.0), T(0.0), T(0.0)};
-  M3<T> A = rotation(V4<T>{T(1.0), T(0.0), T(0.0), T(0.0)});
+  // the identity, rotation(p) of the p above, written out: this initializer runs for every
+  // pose, moving ones too, and on the joints' wide duals rotation() was a hot kernel
+  M3<T> A{{{T(1.0), T(0.0), T(0.0)}, {T(0.0), T(1.0), T(0.0)}, {T(0.0), T(0.0), T(1.0)}}};
   const T* qf = nullptr;
 };
 
@@ -533,14 +535,20 @@ class JointElement : public ElementT<JointElement> {
 
   template <class S>
   void run(double t, const S* y, const S* yp, S* r) const {
-    // inner duals over the q's of both bodies and t (for Phi_t of driven joints)
-    // (the narrowest width that holds them: the unused slots cost as much as the used ones;
-    // 4 modes is the pantograph's rigid-flexible variant)
-    if (nfi_ + nfj_ == 0)
+    // inner duals over the q's of both bodies and t (for Phi_t of driven joints), in the
+    // narrowest of a few widths that holds them: the unused slots cost as much as the used
+    // ones (a body on the ground needs 8, two rigid bodies 15, a rigid body and a link of
+    // 4 or 5 modes 19 or 20, two such links 23 or 25)
+    const int n = (mi_ ? 7 + nfi_ : 0) + (mj_ ? 7 + nfj_ : 0) + 1;
+    if (n <= 8)
+      run_q<S, 8>(t, y, yp, r);
+    else if (n <= 15)
       run_q<S, 15>(t, y, yp, r);
-    else if (nfi_ <= 4 && nfj_ <= 4)
+    else if (n <= 20)
+      run_q<S, 20>(t, y, yp, r);
+    else if (n <= 2 * (7 + 4) + 1)
       run_q<S, 2 * (7 + 4) + 1>(t, y, yp, r);
-    else if (nfi_ <= kMidModes && nfj_ <= kMidModes)
+    else if (n <= 2 * (7 + kMidModes) + 1)
       run_q<S, 2 * (7 + kMidModes) + 1>(t, y, yp, r);
     else
       run_q<S, 2 * (7 + kMaxModes) + 1>(t, y, yp, r);
