@@ -149,25 +149,23 @@ struct Pose {
   int nf = 0;
   V3<T> r{T(0.0), T(0.0), T(0.0)};
   V4<T> p{T(1.0), T(0.0), T(0.0), T(0.0)};
-  // the identity, rotation(p) of the p above, written out: this initializer runs for every
-  // pose, moving ones too, and on the joints' wide duals rotation() was a hot kernel
+  // the identity, rotation(p) of the p above, written out (no products on wide duals)
   M3<T> A{{{T(1.0), T(0.0), T(0.0)}, {T(0.0), T(1.0), T(0.0)}, {T(0.0), T(0.0), T(1.0)}}};
   const T* qf = nullptr;
 };
 
-// rot(p): the rotation matrix of the Euler parameters p
+// rot(p): the rotation matrix of the Euler parameters p. The members are initialised from
+// q in place, not assigned over defaults: on the joints' wide duals each default costs as
+// much as the copy over it.
 template <class T, class Rot>
 Pose<T> pose_with(bool moving, int nf, const T* q, Rot rot) {
-  Pose<T> ps;
-  ps.moving = moving;
-  ps.nf = nf;
-  if (moving) {
-    ps.r = {q[0], q[1], q[2]};
-    ps.p = {q[3], q[4], q[5], q[6]};
-    ps.A = rot(ps.p);
-    ps.qf = q + 7;
+  if (!moving) {
+    Pose<T> ps;
+    ps.nf = nf;
+    return ps;
   }
-  return ps;
+  return Pose<T>{true, nf, V3<T>{q[0], q[1], q[2]}, V4<T>{q[3], q[4], q[5], q[6]},
+                 rot(V4<T>{q[3], q[4], q[5], q[6]}), q + 7};
 }
 template <class T>
 Pose<T> pose_of(bool moving, int nf, const T* q) {
@@ -243,11 +241,28 @@ V3<T> marker_s(const MarkerShape& ms, const Pose<T>& b) {
   if (b.moving && b.nf) s = add(s, shape_times(ms.phi, b.nf, b.qf));
   return s;
 }
+// World directions of body-frame vectors at one marker: the marker's small elastic rotation
+// psi q_f is formed once for all of them (a joint asks for two to six).
+template <class T>
+struct MarkerDirections {
+  MarkerDirections(const MarkerShape& ms, const Pose<T>& b)
+      : b_(b), flex_(b.moving && b.nf && !ms.psi.empty()) {
+    if (flex_) th_ = shape_times(ms.psi, b.nf, b.qf);
+  }
+  V3<T> operator()(const V3<double>& h) const {
+    V3<T> hh = cast3<T>(h);
+    if (flex_) hh = add(hh, cross(th_, hh));
+    return mul(b_.A, hh);
+  }
+
+ private:
+  const Pose<T>& b_;
+  bool flex_;
+  V3<T> th_;
+};
 template <class T>
 V3<T> marker_dir(const MarkerShape& ms, const Pose<T>& b, const V3<double>& h) {
-  V3<T> hh = cast3<T>(h);
-  if (b.moving && b.nf && !ms.psi.empty()) hh = add(hh, cross(shape_times(ms.psi, b.nf, b.qf), hh));
-  return mul(b.A, hh);
+  return MarkerDirections<T>(ms, b)(h);
 }
 
 }  // namespace
@@ -466,11 +481,10 @@ class JointElement : public ElementT<JointElement> {
 
   // Three conditions that fix the relative orientation (satisfied at the reference).
   template <class D>
-  void orientation(const Pose<D>& pi, const Pose<D>& pj, D* out) const {
+  void orientation(const MarkerDirections<D>& di, const MarkerDirections<D>& dj, D* out) const {
     const V3<double> ex{1, 0, 0}, ey{0, 1, 0}, ez{0, 0, 1};
-    const V3<D> xi = marker_dir(si_, pi, ex), yi = marker_dir(si_, pi, ey), zi = marker_dir(si_, pi, ez);
-    const V3<D> yj = marker_dir(sj_, pj, rel_[1]), zj = marker_dir(sj_, pj, rel_[2]),
-                xj = marker_dir(sj_, pj, rel_[0]);
+    const V3<D> xi = di(ex), yi = di(ey), zi = di(ez);
+    const V3<D> yj = dj(rel_[1]), zj = dj(rel_[2]), xj = dj(rel_[0]);
     out[0] = dot(xi, yj);
     out[1] = dot(yi, zj);
     out[2] = dot(zi, xj);
@@ -492,13 +506,14 @@ class JointElement : public ElementT<JointElement> {
       case JointType::Revolute:
       case JointType::Rotor: {
         for (int k = 0; k < 3; ++k) out[k] = d[k];
-        const V3<D> h = marker_dir(si_, pi, hi_);
-        const V3<D> F = marker_dir(sj_, pj, fj_), G = marker_dir(sj_, pj, gj_);
+        const MarkerDirections<D> di(si_, pi), dj(sj_, pj);
+        const V3<D> h = di(hi_);
+        const V3<D> F = dj(fj_), G = dj(gj_);
         out[3] = dot(h, F);
         out[4] = dot(h, G);
         if (jp_.type == JointType::Rotor) {
           // f_i at angle theta from f_j about the axis: sin(angle - theta) = 0
-          const V3<D> f = marker_dir(si_, pi, fi_);
+          const V3<D> f = di(fi_);
           const D th = rotor_angle(t);
           out[5] = dot(f, G) * cos(th) - dot(f, F) * sin(th);
         }
@@ -513,13 +528,15 @@ class JointElement : public ElementT<JointElement> {
       case JointType::Fixed:
       case JointType::Prescribed:
         for (int k = 0; k < 3; ++k) out[k] = d[k];
-        orientation(pi, pj, out + 3);
+        orientation(MarkerDirections<D>(si_, pi), MarkerDirections<D>(sj_, pj), out + 3);
         break;
-      case JointType::Prismatic:
-        out[0] = dot(marker_dir(sj_, pj, fj_), d);
-        out[1] = dot(marker_dir(sj_, pj, gj_), d);
-        orientation(pi, pj, out + 2);
+      case JointType::Prismatic: {
+        const MarkerDirections<D> dj(sj_, pj);
+        out[0] = dot(dj(fj_), d);
+        out[1] = dot(dj(gj_), d);
+        orientation(MarkerDirections<D>(si_, pi), dj, out + 2);
         break;
+      }
     }
   }
 
