@@ -229,7 +229,7 @@ V3<T> shape_times(const std::vector<double>& sh, int nf, const T* q) {
   V3<T> v{T(0.0), T(0.0), T(0.0)};
   if (sh.empty()) return v;
   for (int i = 0; i < 3; ++i)
-    for (int j = 0; j < nf; ++j) v[i] = v[i] + sh[i * nf + j] * q[j];  // scalar times dual
+    for (int j = 0; j < nf; ++j) ad::add_scaled(v[i], sh[i * nf + j], q[j]);
   return v;
 }
 

@@ -122,4 +122,13 @@ auto value(const Dual<S, N>& x) {
   return value(x.v);
 }
 
+// y += c x in place: the numbers of y = y + c * x without the temporary (a hot loop of the
+// joints sums modal shapes times wide duals)
+inline void add_scaled(double& y, double c, double x) { y += c * x; }
+template <class S, int N>
+void add_scaled(Dual<S, N>& y, double c, const Dual<S, N>& x) {
+  add_scaled(y.v, c, x.v);
+  for (int k = 0; k < N; ++k) add_scaled(y.d[k], c, x.d[k]);
+}
+
 }  // namespace pcsim::ad
