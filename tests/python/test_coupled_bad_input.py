@@ -44,6 +44,21 @@ def test_config_errors_name_the_key(sections, key):
         load_config_dict(cfg(**sections))
 
 
+def test_a_busbar_window_under_the_car_is_refused_with_the_reason():
+    """The travelling window is not verified with the car (README, Performance): refused,
+    naming the key; the whole busbar (window_spans = 0, or the window as long as the busbar)
+    and the window under the oscillator stay allowed."""
+    with pytest.raises(ConfigError, match=r"busbar\.window_spans.*not verified with the car"):
+        load_config_dict(cfg(busbar={"n_spans": 20, "window_spans": 14}))
+    load_config_dict(cfg(busbar={"n_spans": 20, "window_spans": 0}))
+    load_config_dict(cfg(busbar={"n_spans": 14, "window_spans": 14}))
+    from pathlib import Path
+
+    from pcsim.config import load_config
+    osc = load_config(Path(__file__).parents[2] / "examples" / "oscillator_10km_window.toml")
+    assert 0 < osc["busbar.window_spans"] < osc["busbar.n_spans"]
+
+
 def test_coarse_flexible_mesh_still_runs():
     """One element per link: every node is a joint (Craig-Bampton boundary), the basis is the
     constraint modes alone."""

@@ -188,10 +188,17 @@ def _check_probes(v: Values) -> Errors:
 
 def _check_window(v: Values) -> Errors:
     """A moving window needs room: lag + shift spans < window spans <= n_spans, and a load
-    that moves (load.kind with a speed)."""
+    that moves (load.kind with a speed); not the car (not verified with it)."""
     w = v["busbar.window_spans"]
     if w == 0:
         return
+    if v["load.kind"] == "vehicle" and w < v["busbar.n_spans"]:
+        # measured (README, Performance): on 1 km at 80 km/h the windowed car's contact force
+        # leaves the whole busbar's by 0.2-2.4 N within 3 s, before the first shift, and
+        # IDA fails right after some shifts (h ~ 1e-15); not understood yet
+        yield ("busbar.window_spans", "a travelling window is not verified with the car "
+                                      "(load.kind = 'vehicle'): its contact force departs "
+                                      "from the whole busbar's and some shifts fail; set 0")
     if w > v["busbar.n_spans"]:
         yield ("busbar.window_spans",
                f"must be <= busbar.n_spans ({v['busbar.n_spans']}), got {w}")
@@ -336,7 +343,9 @@ BUSBAR = Section(
             "no window. The window stands for a busbar without end reflections; its "
             "difference from the whole (finite, reverberant) busbar is measured in "
             "tests/python/test_busbar_window.py and benchmarks/bench_busbar.py and quoted "
-            "in the README.")),
+            "in the README. Not with the car (load.kind = 'vehicle'): there its contact "
+            "force departs from the whole busbar's and some shifts fail (README, "
+            "Performance), so it is refused until that is understood.")),
         Param("window_lag_spans", int, "-", default=6, ge=0, doc=(
             "Spans of the window kept behind the load, absorbing layer included. "
             "Default: assumed, 6 spans (3 free spans behind the load plus the default "
