@@ -193,9 +193,9 @@ def _check_window(v: Values) -> Errors:
     if w == 0:
         return
     if v["load.kind"] == "vehicle" and w < v["busbar.n_spans"]:
-        # measured (README, Performance): on 1 km at 80 km/h the windowed car's contact force
-        # leaves the whole busbar's by 0.2-2.4 N within 3 s, before the first shift, and
-        # IDA fails right after some shifts (h ~ 1e-15); not understood yet
+        # measured (README, Performance): IDA fails right after some shifts (the entering
+        # busbar is put on the brackets' line node by node, not at its rest shape), and a
+        # 14-span window's contact force leaves the whole busbar's by up to 1 N within 3 s
         yield ("busbar.window_spans", "a travelling window is not verified with the car "
                                       "(load.kind = 'vehicle'): its contact force departs "
                                       "from the whole busbar's and some shifts fail; set 0")
@@ -345,7 +345,7 @@ BUSBAR = Section(
             "tests/python/test_busbar_window.py and benchmarks/bench_busbar.py and quoted "
             "in the README. Not with the car (load.kind = 'vehicle'): there its contact "
             "force departs from the whole busbar's and some shifts fail (README, "
-            "Performance), so it is refused until that is understood.")),
+            "Performance), so it is refused until that is fixed.")),
         Param("window_lag_spans", int, "-", default=6, ge=0, doc=(
             "Spans of the window kept behind the load, absorbing layer included. "
             "Default: assumed, 6 spans (3 free spans behind the load plus the default "
