@@ -70,3 +70,25 @@ def contact_params(k, c=0.0, gap0=0.0):
 
 def uniform_nodes(length, n_el):
     return np.linspace(0.0, length, n_el + 1)
+
+
+def assert_jacobian_matches_central_differences(model, t, y, yp, cj, tol=1e-5):
+    """The model's iteration matrix dF/dy + cj dF/dy' at (t, y, yp) against central
+    differences of its residual, every entry of the dense matrix, relative to each row's
+    largest (at least 1). Returns the assembled matrix in CSC form."""
+    n = model.size
+    data, indices, indptr = model.jacobian(t, y, yp, cj)
+    Jc = sp.csc_matrix((data, indices, indptr), shape=(n, n))
+    J = Jc.toarray()
+    fd = np.zeros((n, n))
+    for j in range(n):
+        h = 1e-6 * max(1.0, abs(y[j]))
+        e = np.zeros(n)
+        e[j] = h
+        fd[:, j] = (np.asarray(model.residual(t, y + e, yp + cj * e))
+                    - np.asarray(model.residual(t, y - e, yp - cj * e))) / (2 * h)
+    assert np.all(np.isfinite(J))
+    scale = np.maximum(np.abs(fd).max(axis=1, keepdims=True), 1.0)
+    err = np.abs(J - fd) / scale
+    assert err.max() < tol, np.unravel_index(np.argmax(err), err.shape)
+    return Jc

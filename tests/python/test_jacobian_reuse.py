@@ -9,6 +9,7 @@ Jacobians to within Newton's tolerance."""
 import numpy as np
 import pytest
 
+from fe_cases import assert_jacobian_matches_central_differences
 from pcsim import _core
 from pcsim.config import load_config_dict
 from pcsim.model import build_model, calibrate_preload, simulate, solver_options
@@ -83,20 +84,8 @@ def test_car_jacobian_pattern_is_the_structural_one_and_complete():
     y = np.asarray(calib["state"]) + 1e-4 * rng.standard_normal(n)
     yp = 1e-2 * rng.standard_normal(n)
     t, cj = 0.21, 300.0
-    data, indices, indptr = model.jacobian(t, y, yp, cj)
-    P = sp.csc_matrix((np.ones_like(data), indices, indptr), shape=(n, n)).tocsr()
-    J = sp.csc_matrix((data, indices, indptr), shape=(n, n)).toarray()
-    fd = np.zeros((n, n))
-    for j in range(n):
-        h = 1e-6 * max(1.0, abs(y[j]))
-        e = np.zeros(n)
-        e[j] = h
-        fd[:, j] = (np.asarray(model.residual(t, y + e, yp + cj * e))
-                    - np.asarray(model.residual(t, y - e, yp - cj * e))) / (2 * h)
-    assert np.all(np.isfinite(J))
-    scale = np.maximum(np.abs(fd).max(axis=1, keepdims=True), 1.0)
-    err = np.abs(J - fd) / scale
-    assert err.max() < 1e-5, np.unravel_index(np.argmax(err), err.shape)
+    Jc = assert_jacobian_matches_central_differences(model, t, y, yp, cj)
+    P = sp.csc_matrix((np.ones_like(Jc.data), Jc.indices, Jc.indptr), shape=(n, n)).tocsr()
     for mbs in model.multibody_systems():
         for b in range(mbs.n_bodies):
             q, u = mbs.q_index(b), mbs.u_index(b)

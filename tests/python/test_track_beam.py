@@ -15,6 +15,7 @@ import numpy as np
 import pytest
 from scipy.interpolate import CubicSpline
 
+from fe_cases import assert_jacobian_matches_central_differences
 from pcsim import _core
 from pcsim import model as M
 from pcsim.config import load_config
@@ -467,8 +468,6 @@ def test_flexible_girder_model_jacobian_against_finite_differences():
     the brackets on the girders) against central differences of its residual, at a moving
     state off equilibrium, column by column. A sign or a missing term in any coupling entry
     fails it."""
-    import scipy.sparse as sp
-
     cfg = _girder_config(**{"load.speed_kmh": 60.0, "simulation.t_end": 0.5,
                             "busbar.n_spans": 4})
     cal = M.calibrate_preload(cfg)
@@ -478,21 +477,7 @@ def test_flexible_girder_model_jacobian_against_finite_differences():
     n = model.size
     y = y + 1e-4 * rng.standard_normal(n) * np.maximum(np.abs(y), 1e-3)
     yp = 1e-3 * rng.standard_normal(n)
-    t, cj = 0.37, 250.0
-    data, indices, indptr = model.jacobian(t, y, yp, cj)
-    J = sp.csc_matrix((data, indices, indptr), shape=(n, n)).toarray()
-    fd = np.zeros((n, n))
-    for j in range(n):
-        h = 1e-6 * max(1.0, abs(y[j]))
-        e = np.zeros(n)
-        e[j] = h
-        rp = np.array(model.residual(t, y + e, yp + cj * e))
-        rm = np.array(model.residual(t, y - e, yp - cj * e))
-        fd[:, j] = (rp - rm) / (2 * h)
-    assert np.all(np.isfinite(J))
-    scale = np.maximum(np.abs(fd).max(axis=1, keepdims=True), 1.0)
-    err = np.abs(J - fd) / scale
-    assert err.max() < 1e-5, np.unravel_index(np.argmax(err), err.shape)
+    assert_jacobian_matches_central_differences(model, 0.37, y, yp, 250.0)
 
 
 def test_rough_surfaces_run_one_path_on_the_full_run_s_realisation():

@@ -271,7 +271,7 @@ class Element {
  public:
   virtual ~Element() = default;
   std::vector<Index> idx;  // global unknowns = rows of the element, in local order
-  // Structural nonzeros of the element's Jacobian, row-major over idx (empty: the full block)
+  // Structural nonzeros of the element's Jacobian, row-major over idx (set in build_elements)
   std::vector<char> structure;
   virtual void eval(double t, const double* y, const double* yp, double* r) const = 0;
   virtual void eval(double t, const AD16* y, const AD16* yp, AD16* r) const = 0;
@@ -1089,6 +1089,19 @@ void MultibodySystem::initial_guess(double* y) const {
 }
 
 namespace {
+// f(Type<ADn>{}) with the narrowest local dual that holds an element of n unknowns
+template <class T>
+struct Type {
+  using type = T;
+};
+template <class F>
+decltype(auto) with_local_duals(size_t n, F&& f) {
+  if (n <= 16) return f(Type<AD16>{});
+  if (n <= 40) return f(Type<AD40>{});
+  if (n <= static_cast<size_t>(kMidLocal)) return f(Type<AD62>{});
+  return f(Type<AD>{});
+}
+
 // The structural nonzeros of an element's Jacobian, nz[a * n + k] for row a and unknown k:
 // its automatic-differentiation partials by y and by y' at two generic points (pseudo-random
 // with a fixed seed, so the pattern is the same every run), where a partial that is not
@@ -1183,23 +1196,17 @@ void MultibodySystem::build_elements() const {
         if (e->row_written(static_cast<int>(a))) std::fill_n(e->structure.begin() + a * n, n, 1);
       continue;
     }
-    e->structure = n <= 16 ? structural_entries<AD16>(*e)
-                   : n <= 40 ? structural_entries<AD40>(*e)
-                   : n <= static_cast<size_t>(kMidLocal) ? structural_entries<AD62>(*e)
-                                                         : structural_entries<AD>(*e);
+    e->structure = with_local_duals(n, [&](auto ad) {
+      return structural_entries<typename decltype(ad)::type>(*e);
+    });
   }
   built_offset_ = offset();
 }
-
 
 void MultibodySystem::pattern(PatternBuilder& p) const {
   build_elements();
   for (auto& e : elements_) {
     const int n = static_cast<int>(e->idx.size());
-    if (e->structure.empty()) {
-      p.add_block(e->idx.data(), n, e->idx.data(), n);
-      continue;
-    }
     for (int a = 0; a < n; ++a)
       for (int k = 0; k < n; ++k)
         if (e->structure[a * n + k] && e->idx[a] >= 0 && e->idx[k] >= 0) p.add(e->idx[a], e->idx[k]);
@@ -1230,10 +1237,9 @@ void element_jacobian(const Element& e, double t, const double* y, const double*
   }
   e.eval(t, yl.data(), ypl.data(), rl.data());
   // outside the structure a partial is round-off of an identically zero one
-  const bool all = e.structure.empty();
   for (int a = 0; a < n; ++a)
     for (int k = 0; k < n; ++k)
-      if (rl[a].d[k] != 0.0 && (all || e.structure[a * n + k]))
+      if (rl[a].d[k] != 0.0 && e.structure[a * n + k])
         J.add(e.idx[a], e.idx[k], rl[a].d[k]);
 }
 }  // namespace
@@ -1242,15 +1248,9 @@ void MultibodySystem::jacobian(double t, const double* y, const double* yp, doub
                                JacobianSink& J) const {
   build_elements();
   for (auto& e : elements_) {
-    const size_t n = e->idx.size();
-    if (n <= 16)
-      element_jacobian<AD16>(*e, t, y, yp, cj, J);
-    else if (n <= 40)
-      element_jacobian<AD40>(*e, t, y, yp, cj, J);
-    else if (n <= static_cast<size_t>(kMidLocal))
-      element_jacobian<AD62>(*e, t, y, yp, cj, J);
-    else
-      element_jacobian<AD>(*e, t, y, yp, cj, J);
+    with_local_duals(e->idx.size(), [&](auto ad) {
+      element_jacobian<typename decltype(ad)::type>(*e, t, y, yp, cj, J);
+    });
   }
 }
 
