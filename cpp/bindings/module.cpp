@@ -110,7 +110,9 @@ PYBIND11_MODULE(_core, m) {
       .def_readwrite("max_shifts", &BusbarWindow::max_shifts)
       .def_readwrite("sponge_back", &BusbarWindow::sponge_back)
       .def_readwrite("sponge_front", &BusbarWindow::sponge_front)
-      .def_readwrite("sponge_damping", &BusbarWindow::sponge_damping);
+      .def_readwrite("sponge_damping", &BusbarWindow::sponge_damping)
+      .def_readwrite("static_end_length", &BusbarWindow::static_end_length)
+      .def_readwrite("line_length", &BusbarWindow::line_length);
 
   py::class_<BracketLine>(m, "BracketLine")
       .def(py::init<>())

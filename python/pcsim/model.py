@@ -72,6 +72,8 @@ def _busbar_params(b: Mapping[str, Any], load: Mapping[str, Any] | None = None,
         win.max_shifts = max(0, int(np.floor((total - w * span - start) / shift + 1e-9)))
         win.sponge_back = win.sponge_front = b["window_sponge_spans"] * span
         win.sponge_damping = b["window_sponge_damping"]
+        win.static_end_length = b["window_static_end_spans"] * span
+        win.line_length = total
         p.window = win
     p.node_x = busbar_nodes({**b, "n_spans": n_spans}).tolist()
     p.EI = b["EI"]

@@ -26,7 +26,8 @@ def runs(request):
     full19 = pcsim.simulate(base.with_overrides({"busbar.n_spans": 19}))
     win = pcsim.simulate(base.with_overrides({"busbar.n_spans": 20, "busbar.window_spans": 19,
                                               "busbar.window_lag_spans": 3,
-                                              "busbar.window_sponge_damping": 0.0}))
+                                              "busbar.window_sponge_damping": 0.0,
+                                              "busbar.window_static_end_spans": 0}))
     for r in (full20, full19, win):
         assert r.ok, r.message
     return full20, full19, win
@@ -216,3 +217,113 @@ def test_absorbing_layers_reflect_little_against_the_infinite_beam():
         print(f"{f_hz:g} Hz: reflected amplitude {errs[0]:.2e} with layers, {errs[1]:.2f} without")
         assert errs[0] < 1.5e-2
         assert errs[1] > 0.5
+
+
+# --- the window on a rough bracket line: static ends and the entering busbar at rest ---
+
+_SPAN, _ELEMENTS = 10.0, 10
+
+
+def _rough_busbar(n_spans, window=None):
+    """Busbar on 10 m spans (the default EI, mass and support stiffness) hung on a rough
+    bracket line: a random walk sampled every 0.5 m, long and short waves, 3.6 mm at most."""
+    rng = np.random.default_rng(11)
+    lx = np.arange(-10.0, 510.0, 0.5)
+    ly = np.cumsum(rng.normal(0.0, 2e-4, lx.size))
+    line = _core.BracketLine()
+    line.x0, line.dx, line.y = float(lx[0]), 0.5, list(ly - ly.mean())
+    p = _core.BusbarParams()
+    p.node_x = list(np.linspace(0.0, n_spans * _SPAN, n_spans * _ELEMENTS + 1))
+    p.EI, p.mass_per_length, p.rayleigh_beta = 1.61e5, 7.2, 1e-4
+    sups = []
+    for i in range(n_spans + 1):
+        s = _core.BusbarSupport()
+        s.x, s.stiffness = i * _SPAN, 1e7
+        sups.append(s)
+    p.supports, p.brackets = sups, line
+    if window is not None:
+        p.window = window
+    m = _core.Model()
+    beam = m.add_busbar("busbar", p)
+    m.finalize()
+    return m, beam, np.abs(ly - ly.mean()).max()
+
+
+def _window(start=0.0, static_end=60.0):
+    """A 12-span window on a 400 m line following a load at 10 m/s, no absorbing layers."""
+    w = _core.BusbarWindow()
+    w.enabled, w.x0, w.speed = True, 0.0, 10.0
+    w.start, w.shift_length, w.lag, w.max_shifts = start, _SPAN, 30.0, 100
+    w.static_end_length, w.line_length = static_end, 400.0
+    return w
+
+
+def _rest(model):
+    opts = _core.SolverOptions()
+    opts.t_end = 1.0
+    y, _ = _core.Integrator(model, opts).solve_static(model, 0.0, model.initial_guess())
+    return np.asarray(y)
+
+
+def _lateral(beam, y):
+    return np.array([y[beam.y_index(2 * i)] for i in range(12 * _ELEMENTS + 1)])
+
+
+@pytest.fixture(scope="module")
+def whole_rest():
+    """The whole 400 m busbar's static line on its brackets (no window)."""
+    m, beam, amp = _rough_busbar(40)
+    v = np.array([_rest(m)[beam.y_index(2 * i)] for i in range(40 * _ELEMENTS + 1)])
+    return np.linspace(0.0, 400.0, v.size), v, amp
+
+
+@pytest.mark.independent
+@pytest.mark.parametrize("start", [0.0, 100.0])
+def test_static_ends_make_the_window_rest_where_the_whole_line_rests(whole_rest, start):
+    """The window's static line on rough brackets against the whole busbar's, node by node:
+    with 6 spans condensed beyond each end it is the whole line's to 1e-4 of the brackets'
+    amplitude (measured: 1.2e-5 at the line's start, 9e-6 mid-line); with bare ends its end
+    spans bend as a free end does, off by 5-7 % (measured). A wrong sign or factor in the
+    condensed stiffness or load, or a support left out of it, moves the ends."""
+    x, v_whole, amp = whole_rest
+    ref = np.interp(start + np.linspace(0.0, 120.0, 12 * _ELEMENTS + 1), x, v_whole)
+    m, beam, _ = _rough_busbar(12, _window(start))
+    err = np.abs(_lateral(beam, _rest(m)) - ref).max() / amp
+    m0, beam0, _ = _rough_busbar(12, _window(start, static_end=0.0))
+    err_bare = np.abs(_lateral(beam0, _rest(m0)) - ref).max() / amp
+    assert err < 1e-4
+    assert err_bare > 0.02
+
+
+@pytest.mark.independent
+def test_busbar_entering_at_a_shift_enters_at_rest(whole_rest):
+    """Nine shifts of the window with nothing on the busbar: the busbar that enters is put at
+    its rest given the node it joins, so the window stays at rest, on the whole line's static
+    line. Measured: 2e-5 of the brackets' amplitude off it, rates 1e-8 m/s, 159 steps. With
+    bare ends (the entering busbar pulls on the node it joins): 7.6e-2 off, 3e-3 m/s and
+    13 600 steps; on the brackets' line node by node (before), the roughness itself bends."""
+    x, v_whole, amp = whole_rest
+    out = {}
+    for static_end in (60.0, 0.0):
+        m, beam, _ = _rough_busbar(12, _window(static_end=static_end))
+        opts = _core.SolverOptions()
+        opts.t_end, opts.output_interval, opts.store_states = 12.5, 0.5, True
+        r = _core.Integrator(m, opts).run()
+        assert r.status == "ok", r.message
+        assert beam.shifts == 9 and beam.origin == 90.0
+        y = np.asarray(r.states)[-1]
+        ref = np.interp(beam.origin + np.linspace(0.0, 120.0, 12 * _ELEMENTS + 1), x, v_whole)
+        out[static_end] = (np.abs(_lateral(beam, y) - ref).max() / amp,
+                           np.abs(y[beam.n_free:]).max())
+    assert out[60.0][0] < 1e-4 and out[60.0][1] < 1e-6
+    assert out[0.0][0] > 0.02 and out[0.0][1] > 1e-4
+
+
+def test_static_ends_jacobian_against_central_differences():
+    """Both static ends in force (the window mid-line): the model's Jacobian, the condensed
+    2 x 2 stiffness blocks included, against central differences of its residual."""
+    from fe_cases import assert_jacobian_matches_central_differences
+
+    m, beam, _ = _rough_busbar(12, _window(start=100.0))
+    y = _rest(m) + 1e-4 * np.random.default_rng(3).normal(size=m.size)
+    assert_jacobian_matches_central_differences(m, 0.0, y, np.zeros(m.size), 1e3)

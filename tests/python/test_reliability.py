@@ -110,6 +110,7 @@ def test_absurd_contact_stiffness_end_to_end(tmp_path):
                        capture_output=True, text=True, timeout=300)
     assert p.returncode == 1 and "Traceback" not in p.stderr
     assert "IDA stopped at t = " in p.stderr
+    assert "largest local error estimate at busbar " in p.stderr  # where to look: an unknown
     s = json.loads((tmp_path / "summary.json").read_text())
     assert s["status"] == "failed" and s["results_file"] == "results.nc"
     t, _, _ = read_results(tmp_path / "results.nc")

@@ -5,6 +5,8 @@
 #include <sstream>
 #include <stdexcept>
 
+#include <Eigen/Dense>
+
 namespace pcsim {
 
 void hermite(double xi, double l, std::array<double, 4>& N, std::array<double, 4>& dN) {
@@ -70,8 +72,11 @@ Busbar::Busbar(std::string name, BusbarParams p) : Component(std::move(name)), p
                                   " m has a negative stiffness, damping or mass");
     Index node = it - x.begin();
     support_node_.push_back(node);
+    support_at_node_.resize(x.size(), -1);
+    support_at_node_[node] = static_cast<Index>(support_node_.size()) - 1;
     if (s.rigid) fixed[2 * node] = true;
   }
+  support_at_node_.resize(x.size(), -1);
   const auto& w = p_.window;
   if (w.enabled) {
     const double l0 = x[1] - x[0], len = x.back() - x.front();
@@ -92,6 +97,10 @@ Busbar::Busbar(std::string name, BusbarParams p) : Component(std::move(name)), p
         !std::isfinite(w.sponge_damping) || w.sponge_back + w.sponge_front > len_w)
       throw std::invalid_argument(
           "busbar window: sponge lengths and damping must be >= 0, the layers inside the window");
+    if (!(w.static_end_length >= 0) || !std::isfinite(w.static_end_length) ||
+        !(w.line_length >= 0) || !std::isfinite(w.line_length))
+      throw std::invalid_argument(
+          "busbar window: the static ends' length and the line length must be >= 0");
     // periodicity: every support shifted by one window step lands on an identical support
     for (auto& s : p_.supports) {
       const double xs = s.x + w.shift_length;
@@ -119,6 +128,7 @@ Busbar::Busbar(std::string name, BusbarParams p) : Component(std::move(name)), p
   if (n_free_ == 0) throw std::invalid_argument("busbar: every dof is fixed");
   setup_sponges();
   update_brackets();
+  update_static_ends();
   setup_modes();
 }
 
@@ -313,6 +323,14 @@ void Busbar::residual(double, const double* y, const double*, double* r) const {
     }
     for (size_t i = 0; i < fixed_load_.size(); ++i) r[offset() + n_free_ + i] -= fixed_load_[i];
   }
+  for (const StaticEnd* se : {&front_end_, &back_end_}) {
+    if (!se->on) continue;
+    const Index d = 2 * se->node;
+    const double u[2] = {free_[d] >= 0 ? y[y_index(d)] : fixed_value(d),
+                         free_[d + 1] >= 0 ? y[y_index(d + 1)] : fixed_value(d + 1)};
+    for (int a = 0; a < 2; ++a)
+      if (free_[d + a] >= 0) r[v_index(d + a)] += se->S[a][0] * u[0] + se->S[a][1] * u[1] - se->g[a];
+  }
   for_each_active_sponge([&](const Index* v, const double (*C)[4]) {
     for (int i = 0; i < 4; ++i) {
       if (v[i] < 0) continue;
@@ -325,6 +343,13 @@ void Busbar::residual(double, const double* y, const double*, double* r) const {
 }
 
 void Busbar::jacobian(double, const double*, const double*, double, JacobianSink& J) const {
+  for (const StaticEnd* se : {&front_end_, &back_end_}) {
+    if (!se->on) continue;
+    const Index d = 2 * se->node;
+    for (int a = 0; a < 2; ++a)
+      for (int b = 0; b < 2; ++b)
+        if (free_[d + a] >= 0 && free_[d + b] >= 0) J.add(v_index(d + a), y_index(d + b), se->S[a][b]);
+  }
   for_each_active_sponge([&](const Index* v, const double (*C)[4]) {
     for (int i = 0; i < 4; ++i)
       for (int j = 0; j < 4; ++j)
@@ -382,6 +407,67 @@ void Busbar::linear_part(Triplets& a0, Triplets& a1) const {
     if (rt >= 0 && sp.rotational_stiffness != 0)
       a0.add(rt, y_index(2 * node + 1), sp.rotational_stiffness);
   }
+}
+
+void Busbar::update_static_ends() {
+  front_end_ = back_end_ = StaticEnd{};
+  const auto& w = p_.window;
+  if (!w.enabled || !(w.static_end_length > 0)) return;
+  for (const auto& sp : p_.supports)
+    if (sp.rigid) return;
+  const double l = element_length(0);
+  const Index n = std::max<Index>(1, std::llround(w.static_end_length / l));
+  auto room = [&](double len) { return static_cast<Index>(std::floor(len / l + 1e-9)); };
+  const Index n_front = w.line_length > 0 ? std::min(n, room(w.line_length - x_end())) : n;
+  const Index n_back = std::min(n, room(x_begin()));  // the line starts at 0
+  front_end_ = condense(n_nodes() - 1, +1, n_front);
+  back_end_ = condense(0, -1, n_back);
+}
+
+Busbar::StaticEnd Busbar::condense(Index node, int dir, Index n_el) const {
+  // Node by node from the far (free) end: with S, g the part beyond node i + 1 at rest, node
+  // i + 1 follows node i as u_{i+1} = A^-1 (g' - K21 u_i), A = K22 + S + D_{i+1}, so the part
+  // beyond node i acts on it with (K11 - K12 A^-1 K21) u_i + K12 A^-1 g'.
+  StaticEnd se;
+  se.node = node;
+  if (n_el <= 0) return se;
+  const double l = element_length(0);
+  double Ke[4][4];
+  element_stiffness(0, Ke);
+  Eigen::Matrix4d K;
+  for (int i = 0; i < 4; ++i)
+    for (int j = 0; j < 4; ++j) K(i, j) = Ke[i][j];
+  // chain node i is window node node + dir * i: the element's left node ahead, its right behind
+  const int a = dir > 0 ? 0 : 2, b = 2 - a;
+  const Eigen::Matrix2d K11 = K.block<2, 2>(a, a), K12 = K.block<2, 2>(a, b),
+                        K21 = K.block<2, 2>(b, a), K22 = K.block<2, 2>(b, b);
+  Eigen::Matrix2d S = Eigen::Matrix2d::Zero();
+  Eigen::Vector2d g = Eigen::Vector2d::Zero();
+  const Index s = shift_nodes_, last = n_nodes() - 1;
+  for (Index i = n_el; i >= 1; --i) {
+    const Index j = node + dir * i;
+    Index jj = j;  // the window node with the same support (the busbar is periodic with s)
+    if (jj > last) jj -= s * ((jj - last + s - 1) / s);
+    if (jj < 0) jj += s * ((-jj + s - 1) / s);
+    Eigen::Matrix2d Si = S;
+    Eigen::Vector2d gi = g;
+    if (const Index k = support_at_node_[jj]; k >= 0) {
+      const auto& sp = p_.supports[k];
+      const double x = origin_ + p_.node_x.front() + static_cast<double>(j) * l;
+      Si(0, 0) += sp.stiffness, Si(1, 1) += sp.rotational_stiffness;
+      gi(0) += sp.stiffness * p_.brackets.value(x);
+      gi(1) += sp.rotational_stiffness * p_.brackets.slope(x);
+    }
+    const Eigen::Matrix2d Ainv = (K22 + Si).inverse();
+    S = K11 - K12 * Ainv * K21;
+    g = -K12 * Ainv * gi;
+  }
+  se.on = true;
+  for (int i = 0; i < 2; ++i) {
+    se.g[i] = g(i);
+    for (int j = 0; j < 2; ++j) se.S[i][j] = S(i, j);
+  }
+  return se;
 }
 
 bool Busbar::locate(double x_line, Index& element, double& xi) const {
@@ -446,7 +532,8 @@ double Busbar::next_event_time(double t) const {
 
 void Busbar::apply_event(double, double* y, double* yp) {
   // Re-index: node i of the new window is node i + shift_nodes_ of the old one; the busbar
-  // entering at the front is at rest, on its brackets' line (undeflected by the load).
+  // entering at the front starts at rest (zero rates), its deflection set once the brackets
+  // are at the new position.
   const Index nn = n_nodes(), s = shift_nodes_;
   for (double* v : {y, yp}) {
     std::vector<double> old(v + offset(), v + offset() + size());
@@ -455,17 +542,77 @@ void Busbar::apply_event(double, double* y, double* yp) {
         if (free_[d] < 0) continue;
         const Index src = d + 2 * s;
         const Index k = half * n_free_ + free_[d];
-        double entering = 0.0;
-        if (half == 0 && v == y && !p_.brackets.empty()) {
-          const double xl = origin_ + p_.window.shift_length + p_.node_x[d / 2];
-          entering = d % 2 == 0 ? p_.brackets.value(xl) : p_.brackets.slope(xl);
-        }
-        v[offset() + k] = (src < 2 * nn && free_[src] >= 0) ? old[half * n_free_ + free_[src]] : entering;
+        double moved = 0.0;  // entering: set below; a fixed dof moving in: at its bracket
+        if (src < 2 * nn)
+          moved = free_[src] >= 0 ? old[half * n_free_ + free_[src]]
+                                  : (half == 0 && v == y ? fixed_value(src) : 0.0);
+        v[offset() + k] = moved;
       }
   }
   origin_ += p_.window.shift_length;
   shifts_++;
   update_brackets();
+  update_static_ends();
+  enter_at_rest(y);
+}
+
+void Busbar::enter_at_rest(double* y) const {
+  // The entering busbar's static deflection given the node it joins (its v and theta as they
+  // are now): on the entering supports' springs to their brackets, and on the static front
+  // end (the busbar beyond, at rest). Its rows then start in equilibrium and, with the static
+  // end, the joined node feels the same force from the busbar ahead as before the shift. Put
+  // node by node on the brackets' line instead, it carries the line's short-wave roughness as
+  // bending no force balances, and IDA fails after some shifts.
+  const Index nn = n_nodes(), first = nn - shift_nodes_;  // first entering node
+  std::vector<Index> loc(2 * nn, -1);
+  Index m = 0;
+  for (Index d = 2 * first; d < 2 * nn; ++d)
+    if (free_[d] >= 0) loc[d] = m++;
+  if (m == 0) return;
+  Eigen::MatrixXd K = Eigen::MatrixXd::Zero(m, m);
+  Eigen::VectorXd f = Eigen::VectorXd::Zero(m);
+  for (Index e = first - 1; e < n_elements(); ++e) {
+    double Ke[4][4];
+    element_stiffness(e, Ke);
+    for (int i = 0; i < 4; ++i) {
+      const Index li = loc[2 * e + i];
+      if (li < 0) continue;
+      for (int j = 0; j < 4; ++j) {
+        const Index dj = 2 * e + j;
+        if (loc[dj] >= 0)
+          K(li, loc[dj]) += Ke[i][j];
+        else  // the node joined, or a dof fixed at its bracket
+          f(li) -= Ke[i][j] * (free_[dj] >= 0 ? y[y_index(dj)] : fixed_value(dj));
+      }
+    }
+  }
+  for (size_t k = 0; k < p_.supports.size(); ++k) {
+    const Index node = support_node_[k];
+    const auto& sp = p_.supports[k];
+    if (const Index l = loc[2 * node]; l >= 0)
+      K(l, l) += sp.stiffness, f(l) += sp.stiffness * bracket_y_[k];
+    if (const Index l = loc[2 * node + 1]; l >= 0)
+      K(l, l) += sp.rotational_stiffness, f(l) += sp.rotational_stiffness * bracket_slope_[k];
+  }
+  if (front_end_.on)  // the busbar ahead of the new front, at rest
+    for (int a = 0; a < 2; ++a) {
+      const Index la = loc[2 * front_end_.node + a];
+      if (la < 0) continue;
+      f(la) += front_end_.g[a];
+      for (int b = 0; b < 2; ++b) {
+        const Index db = 2 * front_end_.node + b;
+        if (loc[db] >= 0)
+          K(la, loc[db]) += front_end_.S[a][b];
+        else  // a pinned front end: v at its bracket
+          f(la) -= front_end_.S[a][b] * fixed_value(db);
+      }
+    }
+  const Eigen::LDLT<Eigen::MatrixXd> ldlt(K);
+  const Eigen::VectorXd u = ldlt.solve(f);
+  if (ldlt.info() != Eigen::Success || !u.allFinite())
+    throw std::runtime_error("busbar window: no static deflection for the entering busbar");
+  for (Index d = 2 * first; d < 2 * nn; ++d)
+    if (loc[d] >= 0) y[y_index(d)] = u(loc[d]);
 }
 
 }  // namespace pcsim

@@ -21,6 +21,12 @@
 namespace pcsim {
 
 namespace {
+std::string describe_unknown(const Model& model, Index i) {
+  for (const auto& c : model.components())
+    if (i >= c->offset() && i < c->offset() + c->size()) return c->describe_unknown(i - c->offset());
+  return "row " + std::to_string(i);
+}
+
 
 using Clock = std::chrono::steady_clock;
 
@@ -459,10 +465,7 @@ int newton_static(const Model& model, const SolverOptions& opt, double t0,
   Index worst = 0;
   for (Index i = 0; i < n; ++i)
     if (std::abs(r[i]) > std::abs(r[worst])) worst = i;
-  std::string where = "row " + std::to_string(worst);
-  for (const auto& c : model.components())
-    if (worst >= c->offset() && worst < c->offset() + c->size())
-      where = c->describe_unknown(worst - c->offset());
+  const std::string where = describe_unknown(model, worst);
   throw std::runtime_error("static equilibrium did not converge in " +
                            std::to_string(opt.static_max_iterations) +
                            " Newton iterations (max residual " + num(rnorm(r)) + ", at " +
@@ -772,6 +775,19 @@ Result Integrator::run(const ProgressFn& progress) {
           msg += " (the first step size underflowed to 0: the initial rates y'(0) overflow the "
                  "error norm; check forces, contact.gap0 and solver.atol)";
         if (!ctx.error.empty()) msg += "; " + ctx.error;
+        {  // the unknown IDA's error test or corrector found hardest: where to look first
+          N_Vector ele = N_VClone(s.y), ew = N_VClone(s.y);
+          if (IDAGetEstLocalErrors(s.ida, ele) == IDA_SUCCESS &&
+              IDAGetErrWeights(s.ida, ew) == IDA_SUCCESS) {
+            const double *e = N_VGetArrayPointer(ele), *w = N_VGetArrayPointer(ew);
+            Index worst = 0;
+            for (Index i = 1; i < model_.size(); ++i)
+              if (std::abs(e[i] * w[i]) > std::abs(e[worst] * w[worst])) worst = i;
+            if (e[worst] * w[worst] != 0.0)
+              msg += "; largest local error estimate at " + describe_unknown(model_, worst);
+          }
+          N_VDestroy(ele), N_VDestroy(ew);
+        }
         if (!ctx.ida_message.empty()) msg += " [" + ctx.ida_message + "]";
         res.t_reached = res.t.empty() ? t_first : res.t.back();
         return finish("failed", msg);

@@ -193,12 +193,17 @@ def _check_window(v: Values) -> Errors:
     if w == 0:
         return
     if v["load.kind"] == "vehicle" and w < v["busbar.n_spans"]:
-        # measured (README, Performance): IDA fails right after some shifts (the entering
-        # busbar is put on the brackets' line node by node, not at its rest shape), and a
-        # 14-span window's contact force leaves the whole busbar's by up to 1 N within 3 s
+        # measured (README, Performance): with the static ends every shift runs, but the
+        # car's contact force does not converge with the window's length (30 and 45 spans
+        # differ by up to 1 N over 14 s, with the busbar fixed in space too)
         yield ("busbar.window_spans", "a travelling window is not verified with the car "
-                                      "(load.kind = 'vehicle'): its contact force departs "
-                                      "from the whole busbar's and some shifts fail; set 0")
+                                      "(load.kind = 'vehicle'): its contact force does not "
+                                      "converge with the window's length; set 0")
+    if v["busbar.window_static_end_spans"] > 0 and w < v["busbar.n_spans"]:
+        if v["busbar.rigid_supports"]:
+            yield ("busbar.window_static_end_spans",
+                   "the static window ends are built on spring supports only, not with "
+                   "busbar.rigid_supports; set 0")
     if w > v["busbar.n_spans"]:
         yield ("busbar.window_spans",
                f"must be <= busbar.n_spans ({v['busbar.n_spans']}), got {w}")
@@ -336,16 +341,17 @@ BUSBAR = Section(
         Param("window_spans", int, "-", default=0, ge=0, doc=(
             "Length, in spans, of a window of busbar that travels with the load; only "
             "the window is integrated, so the cost per second no longer grows with the "
-            "busbar length. The busbar ahead enters the window undeflected and at rest, "
-            "the busbar left behind is dropped, and the window's two ends carry "
-            "left_end / right_end, with absorbing layers (window_sponge_*) inside them "
+            "busbar length. The busbar ahead enters the window at rest (on its brackets, "
+            "given the node it joins), the busbar left behind is dropped, and the window's "
+            "two ends carry left_end / right_end and the static ends "
+            "(window_static_end_spans), with absorbing layers (window_sponge_*) inside them "
             "once they are away from the busbar's own ends. 0 (default): the whole busbar, "
             "no window. The window stands for a busbar without end reflections; its "
             "difference from the whole (finite, reverberant) busbar is measured in "
             "tests/python/test_busbar_window.py and benchmarks/bench_busbar.py and quoted "
             "in the README. Not with the car (load.kind = 'vehicle'): there its contact "
-            "force departs from the whole busbar's and some shifts fail (README, "
-            "Performance), so it is refused until that is fixed.")),
+            "force does not converge with the window's length (30 and 45 spans differ by "
+            "up to 1 N; README, Performance), so it is refused until that is understood.")),
         Param("window_lag_spans", int, "-", default=6, ge=0, doc=(
             "Spans of the window kept behind the load, absorbing layer included. "
             "Default: assumed, 6 spans (3 free spans behind the load plus the default "
@@ -368,6 +374,18 @@ BUSBAR = Section(
             "absorbing layer. 0: no layers. Default: assumed, 200 1/s (critical for "
             "waves of 16 Hz at the edge, a ramp gentle enough not to reflect the slower "
             "ones; 50 and 800 1/s changed the SD of a 400 m test by under 0.4 %).")),
+        Param("window_static_end_spans", int, "-", default=6, ge=0, doc=(
+            "Spans of busbar beyond each end of the window held at static rest on its "
+            "brackets and condensed onto the window's end node (a static stiffness and "
+            "load), so that the window rests where the whole line rests, and the busbar "
+            "entering at a shift, put at that rest given the node it joins, leaves that "
+            "node's forces as they were. Cut where the busbar ends. 0: the window's ends "
+            "bare (left_end / right_end only); the entering busbar then pulls on the node "
+            "it joins, and with the busbar hung on a rough track beam IDA fails after some "
+            "shifts. Only on spring supports (not rigid_supports). Default: assumed, 6 "
+            "spans: on supports this stiff (support_stiffness 1300x a span's 48 EI / L^3) "
+            "a continuous beam passes about 2 - sqrt(3) = 0.27 of a support's moment on to "
+            "the next, so 6 spans leave 4e-4 of the end effect.")),
     ),
     checks=(_check_mesh, _check_probes, _check_window, _check_modal),
 )

@@ -39,6 +39,14 @@ struct BusbarWindow {
   // `sponge_front` metres, so waves leave the window instead of reflecting from its ends.
   double sponge_back = 0, sponge_front = 0;  // m
   double sponge_damping = 0;                 // 1/s
+  // Static ends: the busbar beyond each end of the window, `static_end_length` of it (cut
+  // where the line [0, line_length] ends), held at its static rest on its brackets and
+  // condensed onto the end node (a 2 x 2 stiffness and a load). The window then rests where
+  // the whole line rests, and the busbar entering at a shift takes that rest shape given
+  // the node it joins, so that node's forces do not jump. 0: free window ends. Built on
+  // spring supports only (with rigid supports: not built).
+  double static_end_length = 0;  // m
+  double line_length = 0;        // m, the whole busbar on the line
 };
 
 // Lateral position of the insulator brackets' feet along the line: the busbar hangs on the
@@ -167,6 +175,19 @@ class Busbar : public Component {
   std::vector<double> fixed_value_;  // per nodal dof (empty without brackets)
   std::vector<double> fixed_load_;   // per free velocity row: -K_ij fixed_value_j
   void update_brackets();
+  void enter_at_rest(double* y) const;
+  // The busbar beyond a window end at rest, condensed onto the end node: its force on that
+  // node is S u - g (u = the node's v, theta; residual sign). `on` false: a free end.
+  struct StaticEnd {
+    bool on = false;
+    Index node = 0;
+    double S[2][2] = {{0, 0}, {0, 0}};
+    double g[2] = {0, 0};
+  };
+  StaticEnd front_end_, back_end_;
+  std::vector<Index> support_at_node_;  // window node -> support index, -1: none
+  void update_static_ends();
+  StaticEnd condense(Index node, int dir, Index n_elements) const;
   void setup_modes();
   void element_stiffness(Index e, double Ke[4][4]) const;
   double origin_ = 0;  // window position on the line
