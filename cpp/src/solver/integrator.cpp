@@ -748,6 +748,14 @@ Result Integrator::run(const ProgressFn& progress) {
     N_Vector work = N_VClone(s.y);
     std::string err = consistent_init(model_, opt_, t, y, yp, ids, s.A, s.ls, work);
     N_VDestroy(work);
+    // restart at the step size IDA was taking: its own first-step estimate from the new y'
+    // can be tiny where the event leaves a few stiff rows accelerating, and below some size
+    // the constrained multibody's Newton iteration no longer converges (ill-conditioned)
+    // (the larger of the last and the next step: the last may be cut short by the stop time)
+    realtype h_last = 0, h_next = 0;
+    if (IDAGetLastStep(s.ida, &h_last) == IDA_SUCCESS &&
+        IDAGetCurrentStep(s.ida, &h_next) == IDA_SUCCESS && std::max(h_last, h_next) > 0)
+      IDASetInitStep(s.ida, std::max(h_last, h_next));
     if (err.empty() && IDAReInit(s.ida, t, s.y, s.yp) < 0) err = "IDA restart failed";
     ctx.partials_valid = false;
     st.reinits++;
@@ -814,6 +822,7 @@ Result Integrator::run(const ProgressFn& progress) {
           }
         if (opt_.reinit_at_roots) {
           harvest();
+          IDASetInitStep(s.ida, opt_.initial_step);  // as at the start (0: IDA's estimate)
           if (IDAReInit(s.ida, tret, s.y, s.yp) < 0)
             return finish("failed", "IDA restart at t = " + num(tret) + " s failed");
           ctx.partials_valid = false;
