@@ -44,12 +44,21 @@ def test_config_errors_name_the_key(sections, key):
         load_config_dict(cfg(**sections))
 
 
-def test_a_busbar_window_under_the_car_is_refused_with_the_reason():
-    """The travelling window is not verified with the car (README, Performance): refused,
-    naming the key; the whole busbar (window_spans = 0, or the window as long as the busbar)
-    and the window under the oscillator stay allowed."""
-    with pytest.raises(ConfigError, match=r"busbar\.window_spans.*not verified with the car"):
-        load_config_dict(cfg(busbar={"n_spans": 20, "window_spans": 14}))
+def test_a_busbar_window_under_the_car_needs_the_verified_settings():
+    """Under the car the window is accepted only from the verified settings up (README,
+    Performance): the oscillator's defaults are refused naming each key short of them; the
+    verified settings, the whole busbar (window_spans = 0, or the window as long as the
+    busbar) and the window under the oscillator stay allowed."""
+    with pytest.raises(ConfigError) as e:
+        load_config_dict(cfg(busbar={"n_spans": 100, "window_spans": 14}))
+    for key in ("busbar.window_lag_spans", "busbar.window_spans", "busbar.window_sponge_spans",
+                "busbar.window_sponge_damping"):
+        assert key + ": under the car" in str(e.value), key
+    verified = {"n_spans": 100, "window_spans": 60, "window_lag_spans": 24,
+                "window_sponge_spans": 10, "window_sponge_damping": 25.0}
+    load_config_dict(cfg(busbar=verified))
+    with pytest.raises(ConfigError, match=r"busbar\.window_static_end_spans: under the car"):
+        load_config_dict(cfg(busbar={**verified, "window_static_end_spans": 0}))
     load_config_dict(cfg(busbar={"n_spans": 20, "window_spans": 0}))
     load_config_dict(cfg(busbar={"n_spans": 14, "window_spans": 14}))
     from pathlib import Path

@@ -173,9 +173,15 @@ def test_the_same_through_pcsim_run(tmp_path):
         out[t_end] = json.loads((d / "summary.json").read_text())["contact_force"]
     a, b = out["0.0"], out["2.0"]
     assert a["section"]["x_end_m"] == 30.0
-    for k in ("mean", "std", "max", "min", "loss_percent", "loss_events", "window",
-              "n_samples", "peaks"):
+    for k in ("loss_percent", "loss_events", "window", "n_samples"):
         assert a[k] == b[k], k
+    # two integrations (IDA's first step, hence KLU's first pivots, follow the end time):
+    # the same to round-off
+    for k in ("mean", "std", "max", "min"):
+        assert a[k] == pytest.approx(b[k], rel=1e-9), k
+    assert len(a["peaks"]) == len(b["peaks"])
+    for pa, pb in zip(a["peaks"], b["peaks"]):  # (frequency, amplitude) pairs; the peak's
+        assert pa == pytest.approx(pb, rel=1e-6)  # interpolation amplifies round-off (4e-8)
 
 
 # -- acceptance ---------------------------------------------------------------------------

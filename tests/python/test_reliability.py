@@ -73,12 +73,27 @@ ABSURD = {
                                      "oscillator.static_force": [-100.0, 0.0]},
                                     "stiffness matrix is singular"),
     "static force 1e300 N": ({"oscillator.static_force": [1e300, 0.0]}, "IDA"),
-    "EI 1e300 N m^2": ({"busbar.EI": 1e300}, "static equilibrium"),
     "contact damping 1e20 N s/m": ({"contact.damping": 1e20, "solver.max_steps": 2000},
                                    ("contact switches", "consistent initial values")),
     "span length 1e-300 m": ({"busbar.span_length": 1e-300, "busbar.probes": [],
                               "load.x0": 0.0, "simulation.t_end": 0.05}, "non-finite"),
 }
+
+
+def test_an_absurdly_stiff_busbar_is_a_rigid_one(tmp_path):
+    """EI = 1e300 N m^2 used to fail in the static solve (KLU pivoting around the zeros the
+    run's pattern holds at cj = 0); on the static matrix's own pattern it is solved, and the
+    answer is the rigid busbar's: the contact force of EI = 1e12 (deflections 1e-8 of the
+    default's), constant in time, to 1e-6."""
+    forces = {}
+    for ei in (1e300, 1e12):
+        code, out = run_cli(tmp_path, ("busbar.EI", ei), ("simulation.t_end", 0.2),
+                            ("busbar.probes", []), name=f"ei{ei:g}")
+        assert code == 0
+        forces[ei] = read_results(out / "results.nc")[1]["contact_force"]
+    assert np.all(np.isfinite(forces[1e300]))
+    assert np.ptp(forces[1e300]) < 1e-6 * forces[1e12].mean()
+    assert abs(forces[1e300].mean() / forces[1e12].mean() - 1) < 1e-6
 
 
 @pytest.mark.parametrize("case", sorted(ABSURD))

@@ -411,15 +411,55 @@ Integrator::Integrator(Model& model, SolverOptions options) : model_(model), opt
 }
 
 namespace {
-// Newton on F(t0, y, 0) = 0 with the run's own matrix and KLU solver, so the symbolic
-// analysis done here serves the dynamic run too.
+// KLU on the static matrix dF/dy's own pattern: the run's pattern also holds the entries only
+// dF/dy' fills (the kinematic rows' displacement columns, the masses), zeros at cj = 0 that
+// KLU's partial pivoting then steps around, with fill that grew with the contact's distance
+// from the busbar's start (car on 1 km, strip at 500 m: 1.8 s per Newton iteration, 0.01 s
+// at the start).
+struct StaticLu {
+  klu_l_common common;
+  klu_l_symbolic* symbolic = nullptr;
+  klu_l_numeric* numeric = nullptr;
+  std::vector<SuiteSparse_long> p, i, p_old, i_old;
+  std::vector<double> x;
+  StaticLu() { klu_l_defaults(&common); }
+  ~StaticLu() {
+    if (numeric) klu_l_free_numeric(&numeric, &common);
+    if (symbolic) klu_l_free_symbolic(&symbolic, &common);
+  }
+  bool factor(SUNMatrix A) {
+    const auto n = static_cast<SuiteSparse_long>(SUNSparseMatrix_Columns(A));
+    const sunindextype *ptr = SUNSparseMatrix_IndexPointers(A), *idx = SUNSparseMatrix_IndexValues(A);
+    const double* val = SUNSparseMatrix_Data(A);
+    p.assign(1, 0), i.clear(), x.clear();
+    for (SuiteSparse_long c = 0; c < n; ++c) {
+      for (sunindextype k = ptr[c]; k < ptr[c + 1]; ++k)
+        if (val[k] != 0.0) i.push_back(idx[k]), x.push_back(val[k]);
+      p.push_back(static_cast<SuiteSparse_long>(i.size()));
+    }
+    if (!symbolic || p != p_old || i != i_old) {  // (re)analyse where the nonzeros moved
+      if (symbolic) klu_l_free_symbolic(&symbolic, &common);
+      symbolic = klu_l_analyze(n, p.data(), i.data(), &common);
+      p_old = p, i_old = i;
+      if (!symbolic) return false;
+    }
+    if (numeric) klu_l_free_numeric(&numeric, &common);
+    numeric = klu_l_factor(p.data(), i.data(), x.data(), symbolic, &common);
+    return numeric != nullptr && common.status == KLU_OK;
+  }
+  bool solve(double* b) {
+    return klu_l_solve(symbolic, numeric, static_cast<SuiteSparse_long>(p.size() - 1), 1, b,
+                       &common) != 0;
+  }
+};
+
+// Newton on F(t0, y, 0) = 0, with KLU on the static matrix's own pattern.
 int newton_static(const Model& model, const SolverOptions& opt, double t0,
-                  std::vector<double>& y, SolverStats* st, SUNMatrix A, SUNLinearSolver ls,
-                  N_Vector work) {
+                  std::vector<double>& y, SolverStats* st, SUNMatrix A) {
   const auto tstart = Clock::now();
   const Index n = model.size();
   std::vector<double> zero(n, 0.0), r(n), dy(n), trial(n), rt(n);
-  double* b = N_VGetArrayPointer(work);  // right-hand side / solution buffer
+  StaticLu lu;
   auto rnorm = [&](const std::vector<double>& v) {
     double m = 0;
     for (double x : v) m = std::max(m, std::abs(x));
@@ -431,16 +471,12 @@ int newton_static(const Model& model, const SolverOptions& opt, double t0,
     if (!check_finite(model, r.data(), n, "static residual", t0, err)) throw std::runtime_error(err);
     copy_pattern(model.pattern(), A);
     model.jacobian(t0, y.data(), zero.data(), 0.0, SUNSparseMatrix_Data(A));
-    if (SUNLinSolSetup(ls, A) != 0)
+    if (!lu.factor(A))
       throw std::runtime_error(
           "static equilibrium: the stiffness matrix is singular (a part of the model has no "
           "support: check end conditions, supports and oscillator springs)");
-    for (Index i = 0; i < n; ++i) b[i] = -r[i];
-    N_Vector x = N_VClone(work);
-    const int sf = SUNLinSolSolve(ls, A, x, work, 0.0);
-    std::memcpy(dy.data(), N_VGetArrayPointer(x), sizeof(double) * n);
-    N_VDestroy(x);
-    if (sf != 0) throw std::runtime_error("static equilibrium: linear solve failed");
+    for (Index i = 0; i < n; ++i) dy[i] = -r[i];
+    if (!lu.solve(dy.data())) throw std::runtime_error("static equilibrium: linear solve failed");
     // Backtracking keeps Newton from cycling across the contact kink.
     const double r0 = rnorm(r);
     double lambda = 1.0, r1 = 0;
@@ -557,7 +593,7 @@ int Integrator::solve_static(double t0, std::vector<double>& y, SolverStats* sta
   SolverStats local;
   s.ls = make_klu(s.ctx, stats ? stats : &local);
   check(SUNLinSolInitialize(s.ls), "KLU initialise");
-  return newton_static(model_, opt_, t0, y, stats ? stats : &local, s.A, s.ls, s.y);
+  return newton_static(model_, opt_, t0, y, stats ? stats : &local, s.A);
 }
 
 Result Integrator::run(const ProgressFn& progress) {
@@ -656,7 +692,7 @@ Result Integrator::run(const ProgressFn& progress) {
   }
   if (opt_.static_equilibrium) {
     try {
-      newton_static(model_, opt_, t_first, y0, &st, s.A, s.ls, s.yp);
+      newton_static(model_, opt_, t_first, y0, &st, s.A);
     } catch (const std::exception& e) {
       return finish("failed", std::string("at t = ") + num(t_first) + " s: " + e.what());
     }

@@ -186,19 +186,44 @@ def _check_probes(v: Values) -> Errors:
                    f"must be within the busbar [0, {length:g}] m, got {x!r}")
 
 
+# The window under the car: the smallest settings measured to match the whole line
+# (README, Performance; tests/python/test_busbar_window.py): spans behind and ahead of the
+# load, absorbing-layer spans, and the layers' largest damping (1/s).
+CAR_WINDOW = {"lag": 24, "ahead": 35, "sponge": 10, "damping": 100.0, "static_end": 6}
+
+
 def _check_window(v: Values) -> Errors:
     """A moving window needs room: lag + shift spans < window spans <= n_spans, and a load
-    that moves (load.kind with a speed); not the car (not verified with it)."""
+    that moves (load.kind with a speed); under the car, at least the verified CAR_WINDOW."""
     w = v["busbar.window_spans"]
     if w == 0:
         return
+    lag, step = v["busbar.window_lag_spans"], v["busbar.window_shift_spans"]
     if v["load.kind"] == "vehicle" and w < v["busbar.n_spans"]:
-        # measured (README, Performance): with the static ends every shift runs, but the
-        # car's contact force does not converge with the window's length (30 and 45 spans
-        # differ by up to 1 N over 14 s, with the busbar fixed in space too)
-        yield ("busbar.window_spans", "a travelling window is not verified with the car "
-                                      "(load.kind = 'vehicle'): its contact force does not "
-                                      "converge with the window's length; set 0")
+        # the car's contact force depends on the busbar far behind and ahead of it (3-9 Hz
+        # waves): verified only from these settings up (README, Performance); the oscillator's
+        # defaults (lag 6, 3-span layers at 200 1/s) leave the whole line's SD by 1.1 %
+        if lag < CAR_WINDOW["lag"]:
+            yield ("busbar.window_lag_spans",
+                   f"under the car (load.kind = 'vehicle') the window is verified with >= "
+                   f"{CAR_WINDOW['lag']} spans behind the load, got {lag}")
+        if w - lag - step < CAR_WINDOW["ahead"]:
+            yield ("busbar.window_spans",
+                   f"under the car the window is verified with >= {CAR_WINDOW['ahead']} spans "
+                   f"ahead of the load: window_spans >= window_lag_spans + window_shift_spans "
+                   f"+ {CAR_WINDOW['ahead']} = {lag + step + CAR_WINDOW['ahead']}, got {w}")
+        if v["busbar.window_sponge_spans"] < CAR_WINDOW["sponge"]:
+            yield ("busbar.window_sponge_spans",
+                   f"under the car the window is verified with absorbing layers of >= "
+                   f"{CAR_WINDOW['sponge']} spans, got {v['busbar.window_sponge_spans']}")
+        if not 0 < v["busbar.window_sponge_damping"] <= CAR_WINDOW["damping"]:
+            yield ("busbar.window_sponge_damping",
+                   f"under the car the window is verified with layer damping in (0, "
+                   f"{CAR_WINDOW['damping']:g}] 1/s, got {v['busbar.window_sponge_damping']:g}")
+        if v["busbar.window_static_end_spans"] < CAR_WINDOW["static_end"]:
+            yield ("busbar.window_static_end_spans",
+                   f"under the car the window is verified with >= {CAR_WINDOW['static_end']} "
+                   f"spans of static ends, got {v['busbar.window_static_end_spans']}")
     if v["busbar.window_static_end_spans"] > 0 and w < v["busbar.n_spans"]:
         if v["busbar.rigid_supports"]:
             yield ("busbar.window_static_end_spans",
@@ -207,7 +232,6 @@ def _check_window(v: Values) -> Errors:
     if w > v["busbar.n_spans"]:
         yield ("busbar.window_spans",
                f"must be <= busbar.n_spans ({v['busbar.n_spans']}), got {w}")
-    lag, step = v["busbar.window_lag_spans"], v["busbar.window_shift_spans"]
     if lag + step >= w:
         yield ("busbar.window_spans",
                f"must exceed window_lag_spans + window_shift_spans ({lag + step}), got {w}")
@@ -349,9 +373,13 @@ BUSBAR = Section(
             "no window. The window stands for a busbar without end reflections; its "
             "difference from the whole (finite, reverberant) busbar is measured in "
             "tests/python/test_busbar_window.py and benchmarks/bench_busbar.py and quoted "
-            "in the README. Not with the car (load.kind = 'vehicle'): there its contact "
-            "force does not converge with the window's length (30 and 45 spans differ by "
-            "up to 1 N; README, Performance), so it is refused until that is understood.")),
+            "in the README. Under the car (load.kind = 'vehicle') its contact force "
+            "depends on the busbar far behind and ahead of the load (3-9 Hz waves), and "
+            "only settings from the verified ones up are accepted: window_lag_spans >= 24, "
+            "35 spans ahead of the load (so window_spans >= 60 with the default shift), "
+            "window_sponge_spans >= 10 at window_sponge_damping <= 100 1/s, "
+            "window_static_end_spans >= 6 (measured against the whole line: README, "
+            "Performance).")),
         Param("window_lag_spans", int, "-", default=6, ge=0, doc=(
             "Spans of the window kept behind the load, absorbing layer included. "
             "Default: assumed, 6 spans (3 free spans behind the load plus the default "
