@@ -327,3 +327,33 @@ def test_static_ends_jacobian_against_central_differences():
     m, beam, _ = _rough_busbar(12, _window(start=100.0))
     y = _rest(m) + 1e-4 * np.random.default_rng(3).normal(size=m.size)
     assert_jacobian_matches_central_differences(m, 0.0, y, np.zeros(m.size), 1e3)
+
+
+@pytest.mark.self_check
+@pytest.mark.slow
+def test_the_verified_car_window_matches_the_whole_line(request):
+    """The car (rigid-flexible pantograph, busbar hung on the rough track beam, 80 km/h) in
+    the middle of a 2 km line, 4 s: under the window with the verified settings (60 spans,
+    24 behind the load, 10-span layers at 25 1/s; CAR_WINDOW) against the whole busbar, whose
+    ends are 1 km away. Measured: mean, SD, max, min within 3.3e-5 over 4 s (2.3e-4 over
+    8 s), and at most 0.006 N apart (0.10 N over 8 s). The oscillator's window settings (30 spans, lag 6, 3-span
+    layers at 200 1/s) were 1.1 % off in SD and 1.5 % in min over 8 s, and 0.9 N apart in the
+    second second (README, Performance)."""
+    cfg = load_config(request.config.rootpath / "examples" / "oscillator_multispan.toml")
+    cfg = cfg.with_overrides({"busbar.n_spans": 200, "busbar.probes": [], "load.x0": 1000.0,
+                              "load.speed_kmh": 80.0, "simulation.t_end": 4.0,
+                              "load.kind": "vehicle", "pantograph.model": "rigid-flexible",
+                              "track.seed": 1})
+    whole = pcsim.simulate(cfg)
+    win = pcsim.simulate(cfg.with_overrides({"busbar.window_spans": 60,
+                                             "busbar.window_lag_spans": 24,
+                                             "busbar.window_sponge_spans": 10,
+                                             "busbar.window_sponge_damping": 25.0}))
+    assert whole.ok and win.ok, (whole.message, win.message)
+    assert win.stats["scheduled_events"] >= 6
+    assert win.stats["n_unknowns"] < 0.4 * whole.stats["n_unknowns"]
+    a = whole.signals["contact_force"][whole.time >= 1.0]
+    b = win.signals["contact_force"][win.time >= 1.0]
+    for stat in (np.mean, np.std, np.max, np.min):
+        assert abs(stat(b) / stat(a) - 1) < 2e-4, stat.__name__
+    assert np.abs(b - a).max() < 0.05

@@ -70,11 +70,21 @@ struct RunContext {
   bool partials_valid = false;  // false after a restart: the residual may have switched
   long fresh_step = 0, fresh_ncf = 0;
   std::vector<double> dfdy, dfdyp;
+  // The multipliers' Newton updates grow as 1 / h (index 2): below kMultiplierStep their
+  // weights in IDA's error-weight vector (Newton's convergence test; they are out of the
+  // error test) scale with the step, else a step cut short makes Newton fail at every smaller
+  // step down to h ~ 1e-13 (car under the busbar window after a shift, measured).
+  std::vector<Index> multipliers;  // algebraic unknowns of kind 2
+  double* ewt = nullptr;           // IDA's own weight vector, as last filled
+  double multiplier_scale = 1.0;   // applied to it now
 };
+
+constexpr double kMultiplierStep = 1e-6;  // s
+double multiplier_scale(double h) { return h > 0 ? std::min(1.0, h / kMultiplierStep) : 1.0; }
 
 // IDA's error weights 1 / (rtol |y_i| + atol_i) in one pass (its own takes four)
 int error_weights_cb(N_Vector y, N_Vector ewt, void* user) {
-  const auto* ctx = static_cast<const RunContext*>(user);
+  auto* ctx = static_cast<RunContext*>(user);
   const sunindextype n = N_VGetLength(y);
   const double* yv = N_VGetArrayPointer(y);
   double* w = N_VGetArrayPointer(ewt);
@@ -85,6 +95,14 @@ int error_weights_cb(N_Vector y, N_Vector ewt, void* user) {
     const double d = rtol * std::abs(yv[i]) + atol[i];
     ok = ok && d > 0;
     w[i] = 1.0 / d;
+  }
+  if (!ctx->multipliers.empty()) {
+    double h = 0;
+    if (ctx->ida) IDAGetCurrentStep(ctx->ida, &h);
+    ctx->ewt = w;
+    ctx->multiplier_scale = multiplier_scale(std::abs(h));
+    if (ctx->multiplier_scale != 1.0)
+      for (Index i : ctx->multipliers) w[i] *= ctx->multiplier_scale;
   }
   return ok ? 0 : -1;
 }
@@ -134,6 +152,13 @@ int jacobian_cb(realtype t, realtype cj, N_Vector y, N_Vector yp, N_Vector, SUNM
   auto* ctx = static_cast<RunContext*>(user);
   const auto t0 = Clock::now();
   int flag = 0;
+  if (ctx->ewt && cj > 0) {  // a new step size since the weights were filled
+    const double scale = multiplier_scale(1.0 / cj);
+    if (scale != ctx->multiplier_scale) {
+      for (Index i : ctx->multipliers) ctx->ewt[i] *= scale / ctx->multiplier_scale;
+      ctx->multiplier_scale = scale;
+    }
+  }
   try {
     // IDA zeroes a sparse matrix (index pointers included) before each Jacobian call.
     copy_pattern(ctx->model->pattern(), J);
@@ -723,6 +748,8 @@ Result Integrator::run(const ProgressFn& progress) {
     ctx.rtol = opt_.rtol;
     ctx.atol = av;
     ctx.ida = s.ida;
+    for (Index i = 0; i < n; ++i)
+      if (kinds[i] == 2 && ids[i] == 0.0) ctx.multipliers.push_back(i);
     ctx.reuse_steps = opt_.jacobian_reuse_steps;
     check(IDAWFtolerances(s.ida, error_weights_cb), "IDAWFtolerances");
     check(IDASetUserData(s.ida, &ctx), "IDASetUserData");
@@ -824,10 +851,12 @@ Result Integrator::run(const ProgressFn& progress) {
           if (IDAGetEstLocalErrors(s.ida, ele) == IDA_SUCCESS &&
               IDAGetErrWeights(s.ida, ew) == IDA_SUCCESS) {
             const double *e = N_VGetArrayPointer(ele), *w = N_VGetArrayPointer(ew);
-            Index worst = 0;
-            for (Index i = 1; i < model_.size(); ++i)
-              if (std::abs(e[i] * w[i]) > std::abs(e[worst] * w[worst])) worst = i;
-            if (e[worst] * w[worst] != 0.0)
+            Index worst = -1;  // of the unknowns in the error test (not the algebraic ones)
+            double largest = 0;
+            for (Index i = 0; i < model_.size(); ++i)
+              if (ids[i] != 0.0 && std::abs(e[i] * w[i]) > largest)
+                largest = std::abs(e[i] * w[i]), worst = i;
+            if (worst >= 0)
               msg += "; largest local error estimate at " + describe_unknown(model_, worst);
           }
           N_VDestroy(ele), N_VDestroy(ew);
