@@ -330,7 +330,6 @@ def test_static_ends_jacobian_against_central_differences():
 
 
 @pytest.mark.self_check
-@pytest.mark.slow
 def test_the_verified_car_window_matches_the_whole_line(request):
     """The car (rigid-flexible pantograph, busbar hung on the rough track beam, 80 km/h) in
     the middle of a 2 km line, 4 s: under the window with the verified settings (60 spans,
