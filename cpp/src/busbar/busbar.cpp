@@ -62,6 +62,7 @@ Busbar::Busbar(std::string name, BusbarParams p) : Component(std::move(name)), p
   apply_end(p_.left_end, 0);
   apply_end(p_.right_end, nn - 1);
   const double tol = 1e-9 * (x.back() - x.front());
+  support_at_node_.assign(x.size(), -1);
   for (auto& s : p_.supports) {
     auto it = std::lower_bound(x.begin(), x.end(), s.x - tol);
     if (it == x.end() || std::abs(*it - s.x) > tol)
@@ -72,11 +73,9 @@ Busbar::Busbar(std::string name, BusbarParams p) : Component(std::move(name)), p
                                   " m has a negative stiffness, damping or mass");
     Index node = it - x.begin();
     support_node_.push_back(node);
-    support_at_node_.resize(x.size(), -1);
     support_at_node_[node] = static_cast<Index>(support_node_.size()) - 1;
     if (s.rigid) fixed[2 * node] = true;
   }
-  support_at_node_.resize(x.size(), -1);
   const auto& w = p_.window;
   if (w.enabled) {
     const double l0 = x[1] - x[0], len = x.back() - x.front();

@@ -22,11 +22,9 @@ namespace pcsim {
 
 namespace {
 std::string describe_unknown(const Model& model, Index i) {
-  for (const auto& c : model.components())
-    if (i >= c->offset() && i < c->offset() + c->size()) return c->describe_unknown(i - c->offset());
-  return "row " + std::to_string(i);
+  const Component* c = model.owner(i);
+  return c ? c->describe_unknown(i - c->offset()) : "row " + std::to_string(i);
 }
-
 
 using Clock = std::chrono::steady_clock;
 
@@ -612,12 +610,9 @@ int Integrator::solve_static(double t0, std::vector<double>& y, SolverStats* sta
   const Index n = model_.size();
   Sundials s;
   check(SUNContext_Create(nullptr, &s.ctx), "SUNContext_Create");
-  s.y = N_VNew_Serial(n, s.ctx);
   s.A = SUNSparseMatrix(n, n, model_.pattern().nnz(), CSC_MAT, s.ctx);
   copy_pattern(model_.pattern(), s.A);
   SolverStats local;
-  s.ls = make_klu(s.ctx, stats ? stats : &local);
-  check(SUNLinSolInitialize(s.ls), "KLU initialise");
   return newton_static(model_, opt_, t0, y, stats ? stats : &local, s.A);
 }
 

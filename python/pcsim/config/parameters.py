@@ -203,27 +203,29 @@ def _check_window(v: Values) -> Errors:
         # the car's contact force depends on the busbar far behind and ahead of it (3-9 Hz
         # waves): verified only from these settings up (README, Performance); the oscillator's
         # defaults (lag 6, 3-span layers at 200 1/s) leave the whole line's SD by 1.1 %
-        if lag < CAR_WINDOW["lag"]:
-            yield ("busbar.window_lag_spans",
-                   f"under the car (load.kind = 'vehicle') the window is verified with >= "
-                   f"{CAR_WINDOW['lag']} spans behind the load, got {lag}")
-        if w - lag - step < CAR_WINDOW["ahead"]:
-            yield ("busbar.window_spans",
-                   f"under the car the window is verified with >= {CAR_WINDOW['ahead']} spans "
-                   f"ahead of the load: window_spans >= window_lag_spans + window_shift_spans "
-                   f"+ {CAR_WINDOW['ahead']} = {lag + step + CAR_WINDOW['ahead']}, got {w}")
-        if v["busbar.window_sponge_spans"] < CAR_WINDOW["sponge"]:
-            yield ("busbar.window_sponge_spans",
-                   f"under the car the window is verified with absorbing layers of >= "
-                   f"{CAR_WINDOW['sponge']} spans, got {v['busbar.window_sponge_spans']}")
-        if not 0 < v["busbar.window_sponge_damping"] <= CAR_WINDOW["damping"]:
-            yield ("busbar.window_sponge_damping",
-                   f"under the car the window is verified with layer damping in (0, "
-                   f"{CAR_WINDOW['damping']:g}] 1/s, got {v['busbar.window_sponge_damping']:g}")
-        if v["busbar.window_static_end_spans"] < CAR_WINDOW["static_end"]:
-            yield ("busbar.window_static_end_spans",
-                   f"under the car the window is verified with >= {CAR_WINDOW['static_end']} "
-                   f"spans of static ends, got {v['busbar.window_static_end_spans']}")
+        damping = v["busbar.window_sponge_damping"]
+        short = [  # (key, verified, what it needs, got)
+            ("busbar.window_lag_spans", lag >= CAR_WINDOW["lag"],
+             f">= {CAR_WINDOW['lag']} spans behind the load", lag),
+            ("busbar.window_spans", w - lag - step >= CAR_WINDOW["ahead"],
+             f">= {CAR_WINDOW['ahead']} spans ahead of the load: window_spans >= "
+             f"window_lag_spans + window_shift_spans + {CAR_WINDOW['ahead']} = "
+             f"{lag + step + CAR_WINDOW['ahead']}", w),
+            ("busbar.window_sponge_spans",
+             v["busbar.window_sponge_spans"] >= CAR_WINDOW["sponge"],
+             f"absorbing layers of >= {CAR_WINDOW['sponge']} spans",
+             v["busbar.window_sponge_spans"]),
+            ("busbar.window_sponge_damping", 0 < damping <= CAR_WINDOW["damping"],
+             f"layer damping in (0, {CAR_WINDOW['damping']:g}] 1/s", f"{damping:g}"),
+            ("busbar.window_static_end_spans",
+             v["busbar.window_static_end_spans"] >= CAR_WINDOW["static_end"],
+             f">= {CAR_WINDOW['static_end']} spans of static ends",
+             v["busbar.window_static_end_spans"]),
+        ]
+        for key, ok, need, got in short:
+            if not ok:
+                yield (key, f"under the car (load.kind = 'vehicle') the window is verified "
+                            f"with {need}, got {got}")
     if v["busbar.window_static_end_spans"] > 0 and w < v["busbar.n_spans"]:
         if v["busbar.rigid_supports"]:
             yield ("busbar.window_static_end_spans",
