@@ -15,7 +15,7 @@ import pcsim
 from pcsim import _core
 from pcsim.config import load_config
 
-from fe_cases import beam_params, uniform_nodes
+from fe_cases import assert_jacobian_matches_central_differences, beam_params, uniform_nodes
 
 
 @pytest.fixture(scope="module")
@@ -322,8 +322,6 @@ def test_busbar_entering_at_a_shift_enters_at_rest(whole_rest):
 def test_static_ends_jacobian_against_central_differences():
     """Both static ends in force (the window mid-line): the model's Jacobian, the condensed
     2 x 2 stiffness blocks included, against central differences of its residual."""
-    from fe_cases import assert_jacobian_matches_central_differences
-
     m, beam, _ = _rough_busbar(12, _window(start=100.0))
     y = _rest(m) + 1e-4 * np.random.default_rng(3).normal(size=m.size)
     assert_jacobian_matches_central_differences(m, 0.0, y, np.zeros(m.size), 1e3)
