@@ -62,6 +62,7 @@ class CaseResult:
     summary: dict[str, Any] | None  # the case's final summary; None if it has none
     ran: bool                       # run by this call (False: done before, or busy)
     note: str = ""                  # why there is no final summary (busy, died, ...)
+    metrics: dict[str, Any] | None = None  # the evaluate hook's, when it ran now
 
 
 # -- one case (runs in a worker) ---------------------------------------------------------
@@ -184,7 +185,9 @@ def run_case(spec: dict[str, Any],
         record["complete"] = True
         summary["case"] = record
         write_summary(path, summary)
-        return {"summary": read_summary(path), "ran": True, "note": ""}  # as read back later
+        # the summary as read back later; the metrics as evaluated (no JSON round trip: NaN)
+        return {"summary": read_summary(path), "ran": True, "note": "",
+                "metrics": record["metrics"]}
     finally:
         os.close(fd)  # releases the lock
 
@@ -385,7 +388,7 @@ def _local(specs: list[dict], workers: int, evaluate: Any,
                         except Exception as exc:
                             yield CaseResult(s, None, False, f"{type(exc).__name__}: {exc}")
                             continue
-                        yield CaseResult(s, r["summary"], r["ran"], r["note"])
+                        yield CaseResult(s, r["summary"], r["ran"], r["note"], r.get("metrics"))
                 finished = True
             finally:
                 _stop_pool(pool, futures, interrupt=not finished)
@@ -424,7 +427,7 @@ def _dask(specs: list[dict], backend: Dask, evaluate: Any) -> Iterator[CaseResul
             except Exception as exc:  # e.g. KilledWorker, CancelledError
                 yield CaseResult(s, None, False, f"{type(exc).__name__}: {exc}")
                 continue
-            yield CaseResult(s, r["summary"], r["ran"], r["note"])
+            yield CaseResult(s, r["summary"], r["ran"], r["note"], r.get("metrics"))
     finally:
         if futures:  # interrupted: pending cases are cancelled; running ones finish there
             with contextlib.suppress(Exception):

@@ -498,8 +498,9 @@ def calibrate_preload(cfg: Any, tol: float = 1e-4, max_iter: int = 20, **kw: Any
     (static equilibria at `calibration_positions`), is pantograph.static_contact_force: the
     mean contact force of a crossing then equals the target (the force at a single position
     depends on where in the span it is, by the busbar's deflection times the pantograph's
-    stiffness). Secant iteration on full static solves (the force is affine in the preload
-    to round-off, so two iterations suffice). Returns the preload, the span-mean force, the
+    stiffness). Secant iteration on full static solves, from a first step that takes the
+    force as proportional to the preload (the force is nearly affine in the preload, about
+    1.5 N at zero preload, so the second step lands within tol: three evaluations). Returns the preload, the span-mean force, the
     force and the static state at load.x0 (the start of a run), and the number of solves.
     Raises RuntimeError if it does not converge."""
     v = _values(cfg)
@@ -525,8 +526,14 @@ def calibrate_preload(cfg: Any, tol: float = 1e-4, max_iter: int = 20, **kw: Any
     p0 = v["pantograph"]["spring_preload"]
     if p0 == 0.0:  # a scale for the first secant step: the strip force times a lever ratio
         p0 = 5.0 * target
-    p1 = p0 * 1.2 + 10.0
-    f0, _, _ = mean_force(p0)
+    f0, fx0, y0 = mean_force(p0)
+    if abs(f0 - target) < tol:
+        return {"preload": p0, "contact_force": f0, "contact_force_x0": fx0,
+                "positions": xs, "solves": solves, "state": y0, "track": track}
+    # first step as if the force were proportional to the preload (nearly so: the busbar and
+    # the head spring carry it; 1.5 N of 58 N is not), so that the secant's second step is
+    # short and its curvature error far below tol: three force evaluations, not four
+    p1 = p0 * target / f0 if 0.0 < f0 < np.inf and p0 > 0.0 else p0 * 1.2 + 10.0
     f1, fx0, y1 = mean_force(p1)
     for _ in range(max_iter):
         if abs(f1 - target) < tol:

@@ -104,3 +104,29 @@ def test_another_evaluation_re_evaluates_without_making_cases_stale(study_out, t
     for r in again["cases"]:
         assert r["lowpass_hz"] == 5.0
         assert 0 < r["std"] < before[r["id"]]  # less of the force passes a 5 Hz filter
+
+
+def _same(a, b):
+    """Equal, with NaN equal to NaN (the rows' missing peaks)."""
+    if isinstance(a, dict):
+        return isinstance(b, dict) and a.keys() == b.keys() and all(_same(a[k], b[k]) for k in a)
+    if isinstance(a, (list, tuple)):
+        return isinstance(b, (list, tuple)) and len(a) == len(b) and all(map(_same, a, b))
+    if isinstance(a, float) and isinstance(b, float):
+        return a == b or (a != a and b != b)
+    return a == b
+
+
+def test_the_workers_evaluation_is_the_re_evaluation_from_the_results(study_out, tmp_path):
+    """The tables of a study take each case it has just run from its worker's evaluation
+    (stored in the case's summary.json); re-evaluating the same directory reads every
+    results file again. Both give the same rows, number for number."""
+    out, res, _ = study_out
+    path = tmp_path / "study.toml"
+    path.write_text(SHORT)
+    again = run_study(load_study(path), str(out), run=False, plots=False)
+    assert res["n_run"] == len(res["cases"]) and again["n_run"] == 0
+    assert [r["id"] for r in again["cases"]] == [r["id"] for r in res["cases"]]
+    for a, b in zip(res["cases"], again["cases"]):
+        assert a["status"] == "ok" and a.get("spectrum_unit")
+        assert _same(a, b), (a["id"], [k for k in a if not _same(a[k], b.get(k))])

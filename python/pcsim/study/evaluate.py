@@ -47,8 +47,14 @@ def _without_evaluation(cfg: Config) -> dict:
     return d
 
 
-def evaluate_case(study: Study, case: Case, case_dir: str) -> dict[str, Any]:
+def evaluate_case(study: Study, case: Case, case_dir: str,
+                  metrics: dict[str, Any] | None = None) -> dict[str, Any]:
     """Everything the tables need about one case, from its directory.
+
+    ``metrics``: the case's evaluation as its worker made it right after running it, with
+    this configuration and this code (:func:`pcsim.study.run.evaluate_case_dir`, handed
+    back by the case engine): used instead of reading the results again. Cases done before are
+    always evaluated from their results file (the evaluation code may have changed since).
 
     ``status``: ``ok``, ``failed`` (the run failed or its evaluation did), ``missing``
     (never run into this directory) or ``stale`` (run with another configuration).
@@ -74,6 +80,8 @@ def evaluate_case(study: Study, case: Case, case_dir: str) -> dict[str, Any]:
     if summary.get("status") != "ok" or not os.path.exists(res_path):
         row.update(status="failed", message=summary.get("message") or "no results file")
         return row
+    if metrics:
+        return _ok(row, dict(metrics))
     try:
         t, signals, attrs, units = read_results(res_path, return_units=True)
         t, signals = uniform_grid(t, signals)
@@ -90,10 +98,15 @@ def evaluate_case(study: Study, case: Case, case_dir: str) -> dict[str, Any]:
                                            "re-run this case")
         return row
     try:
-        row.update(case_metrics(t, signals, case.config, units))
+        m = case_metrics(t, signals, case.config, units)
     except (ValueError, KeyError) as exc:
         row.update(status="failed", message=f"evaluation failed: {str(exc).strip(chr(39))}")
         return row
+    return _ok(row, m)
+
+
+def _ok(row: dict[str, Any], metrics: dict[str, Any]) -> dict[str, Any]:
+    row.update(metrics)
     row["section_first_span"] = row["section"]["first_span"]
     row["section_last_span"] = row["section"]["last_span"]
     row["status"] = "ok"

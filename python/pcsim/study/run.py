@@ -23,14 +23,18 @@ def evaluate_case_dir(case_dir: str, values: dict) -> tuple[dict, str]:
     dict) says in its [evaluation] section, or ({}, why not): the evaluation hook studies
     and sweeps hand to the case engine, run where the case ran (a local process or a Dask
     worker)."""
-    from .evaluate import case_metrics, read_case
+    from pcsim.io import read_results
+    from pcsim.metrics.evaluation import uniform_grid
+
+    from .evaluate import case_metrics
 
     try:
-        t, signals, _ = read_case(os.path.join(case_dir, "results.nc"))
-        m = case_metrics(t, signals, values)
+        t, signals, _, units = read_results(os.path.join(case_dir, "results.nc"),
+                                            return_units=True)
+        t, signals = uniform_grid(t, signals)
+        m = case_metrics(t, signals, values, units)
     except (OSError, ValueError, KeyError) as exc:
         return {}, f"evaluation failed: {exc}"
-    m.pop("spectrum", None)
     return m, ""
 
 
@@ -86,6 +90,7 @@ def run_study(study: Study | str, out: str, *, speeds=None, models=None, seeds=N
                             "fingerprint": fp, "workers": workers,
                             "backend": f"dask {scheduler}" if scheduler else "local"}
     ran: dict[str, dict] = {}
+    fresh: dict[str, dict] = {}  # metrics of the cases run now, as their workers evaluated them
     busy: list[str] = []
     n_before = 0
     if run and selected:
@@ -101,6 +106,7 @@ def run_study(study: Study | str, out: str, *, speeds=None, models=None, seeds=N
                 if r.ran and r.summary is not None:
                     ran[r.spec["id"]] = {"status": r.summary.get("status"),
                                          "wall_s": r.summary.get("wall_time_s")}
+                    fresh[r.spec["id"]] = r.metrics or {}
                 elif r.summary is not None:
                     n_before += 1
                 elif r.note.startswith("busy"):
@@ -114,7 +120,8 @@ def run_study(study: Study | str, out: str, *, speeds=None, models=None, seeds=N
             results.close()
     run_wall = time.perf_counter() - started
 
-    rows = [evaluate_case(study, c, os.path.join(out, "cases", c.id)) for c in study.cases]
+    rows = [evaluate_case(study, c, os.path.join(out, "cases", c.id), fresh.get(c.id))
+            for c in study.cases]
     summary = aggregate(study, rows)
     write_csv(os.path.join(out, "summary.csv"), summary, SUMMARY_COLUMNS)
     write_csv(os.path.join(out, "cases.csv"), rows, CASE_COLUMNS)
