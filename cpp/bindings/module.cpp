@@ -315,6 +315,10 @@ PYBIND11_MODULE(_core, m) {
       .def("add_body", &mb::MultibodySystem::add_body)
       .def("add_joint", &mb::MultibodySystem::add_joint)
       .def("add_force", &mb::MultibodySystem::add_force)
+      .def("force_index", &mb::MultibodySystem::force_index, py::arg("name"))
+      .def("set_force_preload", &mb::MultibodySystem::set_force_preload, py::arg("force"),
+           py::arg("preload"))
+      .def("force_preload", &mb::MultibodySystem::force_preload, py::arg("force"))
       .def_property_readonly("n_bodies", &mb::MultibodySystem::n_bodies)
       .def_property_readonly("n_constraints", &mb::MultibodySystem::n_constraints)
       .def("add_sensor", &mb::MultibodySystem::add_sensor)

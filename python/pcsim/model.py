@@ -465,11 +465,22 @@ def static_contact_force(cfg: Any, preload: float, x0: float | None = None,
     if track is _RUN_TRACK and _values(cfg)["load"]["kind"] == "vehicle":
         track = vehicle_track(_values(cfg))
     if x0 is not None:
-        v = {k: dict(sec) for k, sec in _values(cfg).items()}
-        v["load"]["x0"] = float(x0)
-        from .config.core import Config  # keeps the source: pantograph.model_file is relative to it
-        cfg = Config(v, getattr(cfg, "source", "<dict>"))
+        cfg = _config_at(cfg, x0)
     model = build_model(cfg, preload=preload, at_rest=True, track=track, **kw)
+    return _static_force(model, cfg, preload, guess)
+
+
+def _config_at(cfg: Any, x0: float) -> Any:
+    """`cfg` with load.x0 = x0."""
+    v = {k: dict(sec) for k, sec in _values(cfg).items()}
+    v["load"]["x0"] = float(x0)
+    from .config.core import Config  # keeps the source: pantograph.model_file is relative to it
+    return Config(v, getattr(cfg, "source", "<dict>"))
+
+
+def _static_force(model: _core.Model, cfg: Any, preload: float,
+                  guess: np.ndarray | None) -> tuple[float, np.ndarray]:
+    """static_contact_force on a built model (whose spring preload is `preload`)."""
     model.finalize()
     integ = _core.Integrator(model, solver_options(cfg))
     try:
@@ -480,6 +491,18 @@ def static_contact_force(cfg: Any, preload: float, x0: float | None = None,
                            f"{exc}") from None
     out = model.evaluate_outputs(0.0, y, np.zeros(model.size))
     return float(out[list(model.output_names).index("contact_force")]), np.array(y)
+
+
+def _spring_of(model: _core.Model, preload: float) -> tuple[Any, int] | None:
+    """(system, force index) of the built-in pantograph's lift spring, built with `preload`,
+    whose preload can be changed in place; None for a pantograph of the user's own (its
+    preload may act anywhere: it is rebuilt for every preload)."""
+    model.finalize()
+    for mbs in model.multibody_systems():
+        k = mbs.force_index("pantograph_spring")
+        if k >= 0 and mbs.force_preload(k) == preload:
+            return mbs, k
+    return None
 
 
 def calibration_positions(cfg: Any) -> list[float]:
@@ -493,7 +516,8 @@ def calibration_positions(cfg: Any) -> list[float]:
     return [x for x in xs if x < length - 1e-9] or [x0]
 
 
-def calibrate_preload(cfg: Any, tol: float = 1e-4, max_iter: int = 20, **kw: Any) -> dict[str, Any]:
+def calibrate_preload(cfg: Any, tol: float = 1e-4, max_iter: int = 20, reuse: bool = True,
+                      **kw: Any) -> dict[str, Any]:
     """Pantograph-spring preload whose static contact force, averaged over one busbar span
     (static equilibria at `calibration_positions`), is pantograph.static_contact_force: the
     mean contact force of a crossing then equals the target (the force at a single position
@@ -502,20 +526,36 @@ def calibrate_preload(cfg: Any, tol: float = 1e-4, max_iter: int = 20, **kw: Any
     force as proportional to the preload (the force is nearly affine in the preload, about
     1.5 N at zero preload, so the second step lands within tol: three evaluations). Returns the preload, the span-mean force, the
     force and the static state at load.x0 (the start of a run), and the number of solves.
-    Raises RuntimeError if it does not converge."""
+    ``reuse``: build each position's model once and set its lift spring's preload (False:
+    build it for every preload; the same numbers). Raises RuntimeError if it does not
+    converge."""
     v = _values(cfg)
     target = v["pantograph"]["static_contact_force"]
     xs = calibration_positions(cfg)
     track = vehicle_track(v) if v["load"]["kind"] == "vehicle" else None
     solves = 0
     guesses: dict[int, np.ndarray] = {}  # the last equilibrium at each position
+    models: dict[int, tuple] = {}        # position -> (its model, its lift spring)
+
+    def force_at(k: int, x: float, p: float) -> tuple[float, np.ndarray]:
+        # static_contact_force(cfg, p, x0=x, ...), with the model of a position built once
+        # where its spring's preload can be set: the preload is all that differs between
+        # the preloads' models (the same numbers as building it again: test_pantograph.py)
+        if k in models and models[k][2] is not None:
+            model, c, (mbs, i) = models[k]
+            mbs.set_force_preload(i, p)
+        else:
+            c = _config_at(cfg, x)
+            model = build_model(c, preload=p, at_rest=True, track=track, **kw)
+            models[k] = (model, c, _spring_of(model, p) if reuse else None)
+        return _static_force(model, c, p, guesses.get(k))
 
     def mean_force(p):
         nonlocal solves
         forces, state = [], None
         for k, x in enumerate(xs):
             # warm start: the equilibrium for the previous preload is a few Newton steps away
-            f, y = static_contact_force(cfg, p, x0=x, guess=guesses.get(k), track=track, **kw)
+            f, y = force_at(k, x, p)
             guesses[k] = y
             solves += 1
             forces.append(f)

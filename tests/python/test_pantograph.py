@@ -233,6 +233,39 @@ def two_span_deflection(force, EI, L=SPAN):
 # =============================================================================================
 # 1. calibration and the static start of a run
 
+@pytest.mark.parametrize("car", [False, True], ids=["pantograph", "car"])
+def test_calibration_setting_the_spring_preload_in_place_is_building_again(car):
+    """The calibration builds each position's model once and sets the lift spring's preload
+    in it (MultibodySystem.set_force_preload) for the next preloads: the same preload,
+    forces and static state, bit for bit, as building the model for every preload."""
+    if car:
+        from pcsim.config import load_config
+        root = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+        cfg = load_config(os.path.join(root, "examples", "chongqing_line3.toml"))
+    else:
+        cfg = config("rigid-flexible")
+    a = M.calibrate_preload(cfg)
+    b = M.calibrate_preload(cfg, reuse=False)
+    assert a["solves"] == b["solves"] == 12  # three preloads at four positions
+    for key in ("preload", "contact_force", "contact_force_x0"):
+        assert a[key] == b[key], key
+    assert np.array_equal(a["state"], b["state"])
+    # and it is the preload that the reused model changes: a set preload is its force
+    model = M.build_model(cfg, preload=a["preload"], at_rest=True, track=a["track"])
+    model.finalize()
+    mbs = next(s for s in model.multibody_systems() if s.force_index("pantograph_spring") >= 0)
+    k = mbs.force_index("pantograph_spring")
+    assert mbs.force_preload(k) == a["preload"]
+    f0, y0 = M._static_force(model, cfg, a["preload"], a["state"])
+    mbs.set_force_preload(k, a["preload"] + 10.0)
+    f1, _ = M._static_force(model, cfg, a["preload"] + 10.0, y0)
+    assert 0.5 < f1 - f0 < 2.5  # ~0.14 N per N of preload (the lever ratio)
+    with pytest.raises(ValueError, match="unknown force index"):
+        mbs.set_force_preload(10**6, 1.0)
+    with pytest.raises(ValueError, match="preload must be finite"):
+        mbs.set_force_preload(k, float("nan"))
+
+
 @pytest.mark.parametrize("model", MODELS)
 def test_calibrated_static_force_and_static_start(model):
     cfg = config(model, t_end=0.2)

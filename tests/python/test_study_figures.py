@@ -130,3 +130,39 @@ def test_the_workers_evaluation_is_the_re_evaluation_from_the_results(study_out,
     for a, b in zip(res["cases"], again["cases"]):
         assert a["status"] == "ok" and a.get("spectrum_unit")
         assert _same(a, b), (a["id"], [k for k in a if not _same(a[k], b.get(k))])
+
+
+def test_a_speed_drawn_while_the_others_run_is_the_one_drawn_after(tmp_path, monkeypatch):
+    """A study draws each speed's figures as soon as its cases are back (all but the last
+    speed), while the other cases run: the same figures, byte for byte, as drawing them
+    all from the finished directory."""
+    path = tmp_path / "study.toml"
+    path.write_text(SHORT.replace("speeds_kmh = [80.0]", "speeds_kmh = [60.0, 80.0]"))
+    calls = []
+    real_speed, real_all = plots_mod.plot_speed, plots_mod.make_plots
+
+    def spy_speed(study, out, speed, rows):
+        calls.append(speed)
+        return real_speed(study, out, speed, rows)
+
+    def spy_all(*args, **kw):
+        calls.append("after the run")
+        return real_all(*args, **kw)
+
+    monkeypatch.setattr(plots_mod, "plot_speed", spy_speed)
+    monkeypatch.setattr(plots_mod, "make_plots", spy_all)
+    out = tmp_path / "out"
+    res = run_study(load_study(path), str(out), workers=2)
+    assert res["n_run"] == 8 and not res["failed"]
+    assert len(calls) == 3 and calls[1] == "after the run", calls
+    early, late = calls[0], calls[2]
+    assert {early, late} == {60.0, 80.0}
+    stems = [f"{kind}_v{early:g}" for kind in ("contact_force", "difference", "histogram",
+                                                 "spectrum")]
+    before = {s: (out / "plots" / f"{s}.png").read_bytes() for s in stems}
+    assert set(res["figures"]) >= set(stems)
+    calls.clear()
+    run_study(load_study(path), str(out), run=False)
+    assert calls == ["after the run", 60.0, 80.0]
+    for s in stems:
+        assert (out / "plots" / f"{s}.png").read_bytes() == before[s], s

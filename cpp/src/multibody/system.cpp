@@ -1039,6 +1039,27 @@ int MultibodySystem::add_tire(const TireParams& t) {
   return static_cast<int>(tires_.size()) - 1;
 }
 
+int MultibodySystem::force_index(const std::string& name) const {
+  for (size_t k = 0; k < forces_.size(); ++k)
+    if (forces_[k].name == name) return static_cast<int>(k);
+  return -1;
+}
+
+void MultibodySystem::set_force_preload(int force, double preload) {
+  if (force < 0 || force >= static_cast<int>(forces_.size()))
+    throw std::invalid_argument("set_force_preload: unknown force index " + std::to_string(force));
+  if (!std::isfinite(preload))
+    throw std::invalid_argument("force '" + forces_[force].name + "': preload must be finite");
+  forces_[force].preload = preload;
+  elements_.clear();  // rebuilt from forces_ on the next evaluation
+}
+
+double MultibodySystem::force_preload(int force) const {
+  if (force < 0 || force >= static_cast<int>(forces_.size()))
+    throw std::invalid_argument("force_preload: unknown force index " + std::to_string(force));
+  return forces_[force].preload;
+}
+
 std::string MultibodySystem::describe_unknown(Index local) const {
   static const char* q_names[7] = {"x", "y", "z", "e0", "e1", "e2", "e3"};
   static const char* u_names[6] = {"v_x", "v_y", "v_z", "w_x", "w_y", "w_z"};

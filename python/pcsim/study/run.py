@@ -91,7 +91,28 @@ def run_study(study: Study | str, out: str, *, speeds=None, models=None, seeds=N
                             "backend": f"dask {scheduler}" if scheduler else "local"}
     ran: dict[str, dict] = {}
     fresh: dict[str, dict] = {}  # metrics of the cases run now, as their workers evaluated them
+    evaluated: dict[str, dict] = {}  # case id -> its row, once evaluated
+    drawn: dict[float, dict] = {}    # speed -> its figures, drawn while the other cases ran
     busy: list[str] = []
+
+    def row(c) -> dict[str, Any]:
+        if c.id not in evaluated:
+            evaluated[c.id] = evaluate_case(study, c, os.path.join(out, "cases", c.id),
+                                            fresh.get(c.id))
+        return evaluated[c.id]
+
+    def draw_early(speed: float) -> None:
+        """A speed's figures as soon as its cases have run: the main process waits on the
+        workers anyway, and the last cases leave a core idle. A failure here is left to
+        the drawing after the run (where it is reported), so that it never stops cases."""
+        from .plots import plot_speed
+
+        try:
+            drawn[speed] = plot_speed(study, out, speed,
+                                      [row(c) for c in study.cases if c.speed_kmh == speed])
+        except Exception:  # noqa: BLE001 - drawn again, and reported, after the run
+            drawn.pop(speed, None)
+
     n_before = 0
     if run and selected:
         write_summary(os.path.join(out, "study.json"), {**info, "state": "running",
@@ -101,6 +122,10 @@ def run_study(study: Study | str, out: str, *, speeds=None, models=None, seeds=N
                            index=i) for i, c in enumerate(selected)]
         backend = Dask(scheduler) if scheduler else Local(workers)
         results = run_cases(specs, backend, evaluate=evaluate_case_dir, progress=progress)
+        waiting = {}  # speed -> ids of its selected cases not back yet
+        for c in selected:
+            waiting.setdefault(c.speed_kmh, set()).add(c.id)
+        speed_of = {c.id: c.speed_kmh for c in selected}
         try:
             for r in results:
                 if r.ran and r.summary is not None:
@@ -111,6 +136,11 @@ def run_study(study: Study | str, out: str, *, speeds=None, models=None, seeds=N
                     n_before += 1
                 elif r.note.startswith("busy"):
                     busy.append(r.spec["id"])
+                speed = speed_of[r.spec["id"]]
+                if not busy or busy[-1] != r.spec["id"]:  # a busy case is another run's
+                    waiting[speed].discard(r.spec["id"])
+                if plots and not waiting[speed] and len(drawn) + 1 < len(waiting):
+                    draw_early(speed)  # (the last speed is drawn after the run, with the rest)
         except KeyboardInterrupt:
             write_summary(os.path.join(out, "study.json"), {
                 **info, "state": "interrupted", "selected": [c.id for c in selected],
@@ -120,8 +150,7 @@ def run_study(study: Study | str, out: str, *, speeds=None, models=None, seeds=N
             results.close()
     run_wall = time.perf_counter() - started
 
-    rows = [evaluate_case(study, c, os.path.join(out, "cases", c.id), fresh.get(c.id))
-            for c in study.cases]
+    rows = [row(c) for c in study.cases]
     summary = aggregate(study, rows)
     write_csv(os.path.join(out, "summary.csv"), summary, SUMMARY_COLUMNS)
     write_csv(os.path.join(out, "cases.csv"), rows, CASE_COLUMNS)
@@ -129,7 +158,7 @@ def run_study(study: Study | str, out: str, *, speeds=None, models=None, seeds=N
     if plots:
         from .plots import make_plots
 
-        figures = make_plots(study, out, rows, summary)
+        figures = make_plots(study, out, rows, summary, done=drawn)
     info.update(n_run=len(ran), wall_s=run_wall)
     write_report(os.path.join(out, "report.md"), study, summary, rows, figures, info)
     selected_ids = {c.id for c in selected} if run else set()

@@ -176,6 +176,12 @@ class MultibodySystem : public Component {
   int add_body(const BodyParams& b);
   int add_joint(const JointParams& j);
   int add_force(const ForceParams& f);
+  // Index of the force element called `name`, or -1.
+  int force_index(const std::string& name) const;
+  // Changes the preload of force `force` of a built system: the preload calibration solves
+  // the same model for several preloads (nothing else of the model depends on it).
+  void set_force_preload(int force, double preload);
+  double force_preload(int force) const;
   int add_sensor(const SensorParams& s);
   int add_profile(double x0, double dx, const std::vector<double>& values);
   int add_tire(const TireParams& t);
