@@ -228,7 +228,47 @@ struct Klu {
   klu_l_numeric* numeric = nullptr;
   SolverStats* stats = nullptr;
   long last_flag = 0;
+  std::string ordering = "auto";  // SolverOptions::klu_ordering
 };
+
+// The symbolic analysis of a run's first matrix, with its first numeric factorization in
+// `numeric`: by AMD or COLAMD as `ordering` says, or for "auto" by both, keeping the one
+// whose factors have fewer nonzeros.
+klu_l_symbolic* first_analysis(Klu* k, SuiteSparse_long n, SuiteSparse_long* ptr,
+                               SuiteSparse_long* idx, double* val, klu_l_numeric** numeric) {
+  struct Candidate {
+    klu_l_symbolic* symbolic = nullptr;
+    klu_l_numeric* numeric = nullptr;
+    double nnz = 0;
+  };
+  std::vector<std::pair<int, const char*>> tried;
+  if (k->ordering != "colamd") tried.push_back({0, "amd"});
+  if (k->ordering != "amd") tried.push_back({1, "colamd"});
+  Candidate best;
+  const char* best_name = "";
+  for (const auto& [ordering, name] : tried) {
+    k->common.ordering = ordering;
+    Candidate c;
+    c.symbolic = klu_l_analyze(n, ptr, idx, &k->common);
+    if (!c.symbolic) continue;
+    c.numeric = klu_l_factor(ptr, idx, val, c.symbolic, &k->common);
+    c.nnz = c.numeric ? static_cast<double>(c.numeric->lnz + c.numeric->unz) : HUGE_VAL;
+    if (!best.symbolic || c.nnz < best.nnz) {
+      std::swap(best, c);
+      best_name = name;
+    }
+    if (c.numeric) klu_l_free_numeric(&c.numeric, &k->common);
+    if (c.symbolic) klu_l_free_symbolic(&c.symbolic, &k->common);
+  }
+  k->common.ordering = 0;
+  k->stats->klu_ordering = best_name;
+  // counted as one analysis and one factorization (the trial of the other ordering is part
+  // of choosing it, a few ms once per run)
+  if (best.symbolic) k->stats->klu_symbolic++;
+  if (best.numeric) k->stats->klu_pivoting++, k->stats->klu_numeric++;
+  *numeric = best.numeric;
+  return best.symbolic;
+}
 constexpr double kMinPivotGrowth = 1e-10;  // reciprocal pivot growth that triggers new pivots
 Klu* klu_of(SUNLinearSolver S) { return static_cast<Klu*>(S->content); }
 SUNLinearSolver_Type klu_type(SUNLinearSolver) { return SUNLINEARSOLVER_DIRECT; }
@@ -242,12 +282,16 @@ int klu_setup(SUNLinearSolver S, SUNMatrix A) {
   auto* idx = reinterpret_cast<SuiteSparse_long*>(SUNSparseMatrix_IndexValues(A));
   double* val = SUNSparseMatrix_Data(A);
   int flag = SUNLS_SUCCESS;
+  bool fresh = false;  // factored anew in the analysis just made
   if (!k->symbolic) {
-    k->symbolic = klu_l_analyze(n, ptr, idx, &k->common);
+    if (k->numeric) klu_l_free_numeric(&k->numeric, &k->common);
+    k->symbolic = first_analysis(k, n, ptr, idx, val, &k->numeric);
     if (!k->symbolic) flag = SUNLS_PACKAGE_FAIL_UNREC;
-    else k->stats->klu_symbolic++;
+    fresh = k->symbolic && k->numeric;
   }
-  if (flag == SUNLS_SUCCESS) {
+  if (flag == SUNLS_SUCCESS && fresh) {
+    k->stats->lu_nnz = k->numeric->lnz + k->numeric->unz;
+  } else if (flag == SUNLS_SUCCESS) {
     bool ok = false;
     if (k->numeric) {
       ok = klu_l_refactor(ptr, idx, val, k->symbolic, k->numeric, &k->common) &&
@@ -293,7 +337,7 @@ int klu_free(SUNLinearSolver S) {
   return 0;
 }
 
-SUNLinearSolver make_klu(SUNContext ctx, SolverStats* stats) {
+SUNLinearSolver make_klu(SUNContext ctx, SolverStats* stats, const std::string& ordering) {
   SUNLinearSolver S = SUNLinSolNewEmpty(ctx);
   if (!S) throw std::runtime_error("could not create the KLU linear solver");
   S->ops->gettype = klu_type;
@@ -306,6 +350,7 @@ SUNLinearSolver make_klu(SUNContext ctx, SolverStats* stats) {
   auto* k = new Klu;
   klu_l_defaults(&k->common);
   k->stats = stats;
+  k->ordering = ordering;
   S->content = k;
   return S;
 }
@@ -397,6 +442,9 @@ void SolverOptions::validate() const {
     throw std::invalid_argument("solver.error_norm: must be 'max', 'block' or 'rms', got '" +
                                 error_norm + "'");
   if (error_norm_block < 1) throw std::invalid_argument("solver.error_norm_block: must be >= 1");
+  if (klu_ordering != "auto" && klu_ordering != "amd" && klu_ordering != "colamd")
+    throw std::invalid_argument("solver.klu_ordering: must be 'auto', 'amd' or 'colamd', got '" +
+                                klu_ordering + "'");
   nonneg(max_step, "max_step");
   nonneg(initial_step, "initial_step");
   if (max_steps < 1) throw std::invalid_argument("solver.max_steps: must be >= 1");
@@ -694,7 +742,7 @@ Result Integrator::run(const ProgressFn& progress) {
     std::memcpy(N_VGetArrayPointer(s.id), ids.data(), sizeof(double) * n);
     s.A = SUNSparseMatrix(n, n, model_.pattern().nnz(), CSC_MAT, s.ctx);
     copy_pattern(model_.pattern(), s.A);
-    s.ls = make_klu(s.ctx, &st);
+    s.ls = make_klu(s.ctx, &st, opt_.klu_ordering);
     check(SUNLinSolInitialize(s.ls), "KLU initialise");
   } catch (const std::exception& e) {
     return finish("failed", std::string("solver set-up: ") + e.what());

@@ -149,6 +149,15 @@ SOLVER = Section(
             "its tolerance, and far fewer error-test failures than 'max' where the contact "
             "crosses element boundaries. Measured (benchmarks/bench_accuracy.py, "
             "benchmarks/README.md).")),
+        Param("klu_ordering", str, "-", default="auto", choices=("auto", "amd", "colamd"),
+              doc=(
+            "Fill-reducing ordering of KLU's factorization of IDA's iteration matrix. 'auto' "
+            "(default): the run's first factorization is made with AMD and with COLAMD and the "
+            "one with fewer nonzeros in L + U is kept (every linear solve costs about that "
+            "many operations); measured: the car's 1 221 unknowns 30 619 (AMD) -> 26 057 "
+            "(COLAMD), 4 % of the rigid-flexible case's wall time; the busbar's banded "
+            "matrix keeps AMD (the results bit for bit those of AMD). The solver statistics "
+            "name the ordering used (klu_ordering).")),
         Param("max_step", float, "s", default=0.0, ge=0.0, doc=(
             "Largest internal step; 0 = unlimited (IDA's default).")),
         Param("initial_step", float, "s", default=0.0, ge=0.0, doc=(

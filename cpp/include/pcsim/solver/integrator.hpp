@@ -35,6 +35,11 @@ struct SolverOptions {
   //           failures, measured: benchmarks/README.md).
   std::string error_norm = "block";
   Index error_norm_block = 64;
+  // Fill-reducing ordering of KLU's factorization of the iteration matrix: "amd" (KLU's
+  // default), "colamd", or "auto": the first factorization is made with both and the one
+  // with fewer nonzeros in L + U is kept for the run (the cost of every solve). Measured:
+  // the car's matrix 30 619 -> 26 057 with COLAMD; the busbar's banded one is AMD's.
+  std::string klu_ordering = "auto";
   double max_step = 0;      // s, 0 = no limit
   double initial_step = 0;  // s, 0 = IDA's estimate
   long max_steps = 50000;   // internal steps allowed between two output times
@@ -76,6 +81,7 @@ struct SolverStats {
          wall_linear_solve = 0, wall_static = 0;
   Index n_unknowns = 0, jacobian_nnz = 0;
   Index lu_nnz = 0;  // nonzeros of KLU's L + U (last factorization): the cost of a solve
+  std::string klu_ordering;  // the ordering used: "amd" or "colamd"
 };
 
 struct Event {
