@@ -133,9 +133,9 @@ def test_the_workers_evaluation_is_the_re_evaluation_from_the_results(study_out,
 
 
 def test_a_speed_drawn_while_the_others_run_is_the_one_drawn_after(tmp_path, monkeypatch):
-    """A study draws each speed's figures as soon as its cases are back (all but the last
-    speed), while the other cases run: the same figures, byte for byte, as drawing them
-    all from the finished directory."""
+    """A study draws the figures of the speeds whose cases are all back while its last cases
+    run (a core idles then): the same figures, byte for byte, as drawing them all from the
+    finished directory."""
     path = tmp_path / "study.toml"
     path.write_text(SHORT.replace("speeds_kmh = [80.0]", "speeds_kmh = [60.0, 80.0]"))
     calls = []

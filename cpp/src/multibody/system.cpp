@@ -732,6 +732,7 @@ class ForceElement : public ElementT<ForceElement> {
     si_ = marker_shape(bi, f.i);
     sj_ = marker_shape(mj_ ? bj : nullptr, f.j);
   }
+  void set_preload(double preload) { f_.preload = preload; }
   int bi() const { return mi_ ? 13 + 2 * nfi_ : 0; }
   int bj() const { return mj_ ? 13 + 2 * nfj_ : 0; }
   int n_local() const { return bi() + bj(); }
@@ -1051,7 +1052,10 @@ void MultibodySystem::set_force_preload(int force, double preload) {
   if (!std::isfinite(preload))
     throw std::invalid_argument("force '" + forces_[force].name + "': preload must be finite");
   forces_[force].preload = preload;
-  elements_.clear();  // rebuilt from forces_ on the next evaluation
+  // the built element too: its structure does not depend on the preload
+  if (!elements_.empty() && force < static_cast<int>(force_elements_.size()) &&
+      force_elements_[force] != nullptr)
+    static_cast<ForceElement*>(force_elements_[force])->set_preload(preload);
 }
 
 double MultibodySystem::force_preload(int force) const {
@@ -1191,11 +1195,16 @@ void MultibodySystem::build_elements() const {
     c0 += e->rows();
     elements_.push_back(std::move(e));
   }
-  for (auto& fp : forces_) {
+  force_elements_.assign(forces_.size(), nullptr);
+  for (size_t k = 0; k < forces_.size(); ++k) {
+    const auto& fp = forces_[k];
     auto e = std::make_unique<ForceElement>(fp, body_ptr(fp.i.body), body_ptr(fp.j.body));
     if (e->moving_i()) body_idx(fp.i.body, e->idx);
     if (e->moving_j()) body_idx(fp.j.body, e->idx);
-    if (!e->idx.empty()) elements_.push_back(std::move(e));
+    if (!e->idx.empty()) {
+      force_elements_[k] = e.get();
+      elements_.push_back(std::move(e));
+    }
   }
   for (size_t i = 0; i < tires_.size(); ++i) {
     const auto& tp = tires_[i];

@@ -92,7 +92,8 @@ def run_study(study: Study | str, out: str, *, speeds=None, models=None, seeds=N
     ran: dict[str, dict] = {}
     fresh: dict[str, dict] = {}  # metrics of the cases run now, as their workers evaluated them
     evaluated: dict[str, dict] = {}  # case id -> its row, once evaluated
-    drawn: dict[float, dict] = {}    # speed -> its figures, drawn while the other cases ran
+    drawn: dict[float, dict] = {}    # speed -> its figures, drawn while the last cases ran
+    tried: set[float] = set()
     busy: list[str] = []
 
     def row(c) -> dict[str, Any]:
@@ -102,11 +103,13 @@ def run_study(study: Study | str, out: str, *, speeds=None, models=None, seeds=N
         return evaluated[c.id]
 
     def draw_early(speed: float) -> None:
-        """A speed's figures as soon as its cases have run: the main process waits on the
-        workers anyway, and the last cases leave a core idle. A failure here is left to
-        the drawing after the run (where it is reported), so that it never stops cases."""
+        """A speed's figures before the run ends, on the core the last cases leave idle
+        (drawn while every worker is busy, they would only slow the workers). A failure
+        here is left to the drawing after the run (where it is reported), so that it never
+        stops cases."""
         from .plots import plot_speed
 
+        tried.add(speed)
         try:
             drawn[speed] = plot_speed(study, out, speed,
                                       [row(c) for c in study.cases if c.speed_kmh == speed])
@@ -126,6 +129,7 @@ def run_study(study: Study | str, out: str, *, speeds=None, models=None, seeds=N
         for c in selected:
             waiting.setdefault(c.speed_kmh, set()).add(c.id)
         speed_of = {c.id: c.speed_kmh for c in selected}
+        left = len(specs)  # cases not back yet
         try:
             for r in results:
                 if r.ran and r.summary is not None:
@@ -136,11 +140,12 @@ def run_study(study: Study | str, out: str, *, speeds=None, models=None, seeds=N
                     n_before += 1
                 elif r.note.startswith("busy"):
                     busy.append(r.spec["id"])
-                speed = speed_of[r.spec["id"]]
+                left -= 1
                 if not busy or busy[-1] != r.spec["id"]:  # a busy case is another run's
-                    waiting[speed].discard(r.spec["id"])
-                if plots and not waiting[speed] and len(drawn) + 1 < len(waiting):
-                    draw_early(speed)  # (the last speed is drawn after the run, with the rest)
+                    waiting[speed_of[r.spec["id"]]].discard(r.spec["id"])
+                if plots and 0 < left < workers:  # a worker has no case left: a core idles
+                    for speed in [sp for sp, ids in waiting.items() if not ids and sp not in tried]:
+                        draw_early(speed)
         except KeyboardInterrupt:
             write_summary(os.path.join(out, "study.json"), {
                 **info, "state": "interrupted", "selected": [c.id for c in selected],

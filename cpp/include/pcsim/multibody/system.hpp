@@ -243,6 +243,7 @@ class MultibodySystem : public Component {
   Index n_block_ = 0;
   int n_constraints_ = 0;
   mutable std::vector<std::unique_ptr<Element>> elements_;
+  mutable std::vector<Element*> force_elements_;  // of each force, or null (none built)
   mutable Index built_offset_ = -1;
 };
 
