@@ -1,4 +1,5 @@
 // The IDA+KLU integrator on problems with closed-form answers, and its failure paths.
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <stdexcept>
@@ -177,6 +178,39 @@ int main() {
       named = std::string(e.what()).find("solver.error_norm_block") != std::string::npos;
     }
     CHECK(named, "error_norm_block = 0 rejected, naming the option");
+  }
+  {  // KLU's ordering: each one runs and is reported; 'auto' keeps the sparser factors
+    long nnz[3] = {0, 0, 0};
+    double last[3] = {0, 0, 0};
+    const char* names[3] = {"amd", "colamd", "auto"};
+    for (int o = 0; o < 3; ++o) {
+      Model m;
+      sdof(m, mass, k, c, s);
+      SolverOptions opt;
+      opt.t_end = 0.5;
+      opt.static_equilibrium = false;
+      opt.klu_ordering = names[o];
+      Integrator integ(m, opt);
+      Result r = integ.run();
+      CHECK(r.status == "ok", "%s: %s", names[o], r.message.c_str());
+      CHECK(o == 2 || r.stats.klu_ordering == names[o], "ordering %s reported as '%s'", names[o],
+            r.stats.klu_ordering.c_str());
+      CHECK(r.stats.klu_symbolic == 1, "%s: KLU symbolic analyses %ld", names[o], r.stats.klu_symbolic);
+      nnz[o] = static_cast<long>(r.stats.lu_nnz);
+      last[o] = r.outputs[(r.t.size() - 1) * 3];
+    }
+    CHECK(nnz[2] == std::min(nnz[0], nnz[1]), "auto's L + U %ld, AMD's %ld, COLAMD's %ld", nnz[2],
+          nnz[0], nnz[1]);
+    CHECK_CLOSE(last[1], last[0], 1e-12, "COLAMD's end state is AMD's");
+    SolverOptions opt;
+    opt.klu_ordering = "metis";
+    bool named = false;
+    try {
+      opt.validate();
+    } catch (const std::invalid_argument& e) {
+      named = std::string(e.what()).find("solver.klu_ordering") != std::string::npos;
+    }
+    CHECK(named, "klu_ordering = 'metis' rejected, naming solver.klu_ordering");
   }
   return pcsim_report("test_integrator");
 }
