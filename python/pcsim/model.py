@@ -524,8 +524,9 @@ def calibrate_preload(cfg: Any, tol: float = 1e-4, max_iter: int = 20, reuse: bo
     depends on where in the span it is, by the busbar's deflection times the pantograph's
     stiffness). Secant iteration on full static solves, from a first step that takes the
     force as proportional to the preload (the force is nearly affine in the preload, about
-    1.5 N at zero preload, so the second step lands within tol: three evaluations). Returns the preload, the span-mean force, the
-    force and the static state at load.x0 (the start of a run), and the number of solves.
+    1.5 N at zero preload, so the second step lands within tol: three evaluations). Returns
+    the preload, the span-mean force, the force and the static state at load.x0 (the start
+    of a run), and the number of solves.
     ``reuse``: build each position's model once and set its lift spring's preload (False:
     build it for every preload; the same numbers). Raises RuntimeError if it does not
     converge."""
@@ -535,7 +536,7 @@ def calibrate_preload(cfg: Any, tol: float = 1e-4, max_iter: int = 20, reuse: bo
     track = vehicle_track(v) if v["load"]["kind"] == "vehicle" else None
     solves = 0
     guesses: dict[int, np.ndarray] = {}  # the last equilibrium at each position
-    models: dict[int, tuple] = {}        # position -> (its model, its lift spring)
+    models: dict[int, tuple] = {}        # position -> (its model, its config, its lift spring)
 
     def force_at(k: int, x: float, p: float) -> tuple[float, np.ndarray]:
         # static_contact_force(cfg, p, x0=x, ...), with the model of a position built once

@@ -21,6 +21,16 @@ static void sdof(Model& m, double mass, double k, double c, double s) {
   m.finalize();
 }
 
+// true if opt.validate() throws an invalid_argument whose message names `key`
+static bool rejected_naming(const SolverOptions& opt, const char* key) {
+  try {
+    opt.validate();
+  } catch (const std::invalid_argument& e) {
+    return std::string(e.what()).find(key) != std::string::npos;
+  }
+  return false;
+}
+
 int main() {
   const double mass = 2.0, k = 800.0, c = 4.0, s = 10.0;
   const double wn = std::sqrt(k / mass), zeta = c / (2 * std::sqrt(k * mass));
@@ -162,22 +172,12 @@ int main() {
   {  // a bad norm name is an error naming the option
     SolverOptions opt;
     opt.error_norm = "l2";
-    bool named = false;
-    try {
-      opt.validate();
-    } catch (const std::invalid_argument& e) {
-      named = std::string(e.what()).find("solver.error_norm") != std::string::npos;
-    }
-    CHECK(named, "error_norm = 'l2' rejected, naming solver.error_norm");
+    CHECK(rejected_naming(opt, "solver.error_norm"),
+          "error_norm = 'l2' rejected, naming solver.error_norm");
     opt.error_norm = "block";
     opt.error_norm_block = 0;
-    named = false;
-    try {
-      opt.validate();
-    } catch (const std::invalid_argument& e) {
-      named = std::string(e.what()).find("solver.error_norm_block") != std::string::npos;
-    }
-    CHECK(named, "error_norm_block = 0 rejected, naming the option");
+    CHECK(rejected_naming(opt, "solver.error_norm_block"),
+          "error_norm_block = 0 rejected, naming the option");
   }
   {  // KLU's ordering: each one runs and is reported; 'auto' keeps the sparser factors
     long nnz[3] = {0, 0, 0};
@@ -204,13 +204,8 @@ int main() {
     CHECK_CLOSE(last[1], last[0], 1e-12, "COLAMD's end state is AMD's");
     SolverOptions opt;
     opt.klu_ordering = "metis";
-    bool named = false;
-    try {
-      opt.validate();
-    } catch (const std::invalid_argument& e) {
-      named = std::string(e.what()).find("solver.klu_ordering") != std::string::npos;
-    }
-    CHECK(named, "klu_ordering = 'metis' rejected, naming solver.klu_ordering");
+    CHECK(rejected_naming(opt, "solver.klu_ordering"),
+          "klu_ordering = 'metis' rejected, naming solver.klu_ordering");
   }
   return pcsim_report("test_integrator");
 }

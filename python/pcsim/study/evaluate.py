@@ -81,7 +81,7 @@ def evaluate_case(study: Study, case: Case, case_dir: str,
         row.update(status="failed", message=summary.get("message") or "no results file")
         return row
     if metrics:
-        return _ok(row, dict(metrics))
+        return _ok(row, metrics)
     try:
         t, signals, attrs, units = read_results(res_path, return_units=True)
         t, signals = uniform_grid(t, signals)

@@ -82,13 +82,16 @@ def _seeds_text(seeds: list[int]) -> str:
         "seeds " + ", ".join(map(str, seeds))
 
 
-def _pyplot():
+def _start(out: str):
+    """pyplot on the Agg backend, and the plot directory (made if missing)."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    return plt
+    plot_dir = os.path.join(out, "plots")
+    os.makedirs(plot_dir, exist_ok=True)
+    return plt, plot_dir
 
 
 def make_plots(study: Study, out: str, rows: list[dict[str, Any]],
@@ -122,12 +125,10 @@ def plot_speed(study: Study, out: str, speed: float,
                rows: list[dict[str, Any]]) -> dict[str, list[str]]:
     """The four figures of one speed (see :func:`make_plots`) from its rows of ``rows``;
     none if it has no case that is ok."""
-    plt = _pyplot()
+    plt, plot_dir = _start(out)
     p = study.params
     models = p["models"]
     cases = {c.id: c for c in study.cases}
-    plot_dir = os.path.join(out, "plots")
-    os.makedirs(plot_dir, exist_ok=True)
     figures: dict[str, list[str]] = {}
     data: dict[str, list[dict]] = {}
     for model in models:
@@ -307,11 +308,9 @@ def plot_speed(study: Study, out: str, speed: float,
 def _plot_over_speeds(study: Study, out: str, rows: list[dict[str, Any]],
                       summary: list[dict[str, Any]]) -> dict[str, list[str]]:
     """Mean and SD against speed (Fig. 17)."""
-    plt = _pyplot()
+    plt, plot_dir = _start(out)
     p = study.params
     models = p["models"]
-    plot_dir = os.path.join(out, "plots")
-    os.makedirs(plot_dir, exist_ok=True)
     figures: dict[str, list[str]] = {}
     fig, axes = plt.subplots(1, 2, figsize=(9, 3.8))
     ev = study.evaluation

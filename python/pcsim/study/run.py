@@ -114,7 +114,7 @@ def run_study(study: Study | str, out: str, *, speeds=None, models=None, seeds=N
             drawn[speed] = plot_speed(study, out, speed,
                                       [row(c) for c in study.cases if c.speed_kmh == speed])
         except Exception:  # noqa: BLE001 - drawn again, and reported, after the run
-            drawn.pop(speed, None)
+            pass
 
     n_before = 0
     if run and selected:
