@@ -38,6 +38,7 @@ py::dict stats_dict(const SolverStats& s) {
   d["root_returns"] = s.root_returns;
   d["reinits"] = s.reinits;
   d["scheduled_events"] = s.scheduled_events;
+  d["event_restart_retries"] = s.event_restart_retries;
   d["static_iterations"] = s.static_iterations;
   d["last_order"] = s.last_order;
   d["last_step"] = s.last_step;

@@ -354,3 +354,27 @@ def test_the_verified_car_window_matches_the_whole_line(request):
     for stat in (np.mean, np.std, np.max, np.min):
         assert abs(stat(b) / stat(a) - 1) < 2e-4, stat.__name__
     assert np.abs(b - a).max() < 0.05
+
+
+@pytest.mark.independent
+def test_a_failed_restart_after_a_shift_is_retried_from_the_shift(request):
+    """On a fine mesh (0.125 m elements) the window's new back end starts each shift with an
+    initial layer: the moment of the dropped element is gone and the end node's rotation
+    settles in about 1e-7 s (stiffness-proportional damping), which no step near IDA's last
+    one passes. Measured before the retry: the 1 km crossing failed at the shift at
+    t = 12.58 s (3.13 s with bare ends), repeated error-test failures at the end node's theta.
+    The retry restarts once from the shift's state with IDA's own first step. Checked
+    against the same run with steps capped at 0.2 ms, which never needs a retry."""
+    cfg = load_config(request.config.rootpath / "examples" / "oscillator_multispan.toml")
+    cfg = cfg.with_overrides({"busbar.probes": [], "busbar.elements_per_span": 80,
+                              "busbar.n_spans": 20, "busbar.window_spans": 8,
+                              "busbar.window_lag_spans": 2, "busbar.window_sponge_spans": 2,
+                              "busbar.window_static_end_spans": 0, "simulation.t_end": 2.2})
+    r = pcsim.simulate(cfg)
+    capped = pcsim.simulate(cfg.with_overrides({"solver.max_step": 2e-4}))
+    assert r.ok and capped.ok, (r.message, capped.message)
+    assert r.stats["scheduled_events"] == capped.stats["scheduled_events"] == 2
+    assert r.stats["event_restart_retries"] == 1  # the first restart failed, its retry ran
+    assert capped.stats["event_restart_retries"] == 0
+    f, g = r.signals["contact_force"], capped.signals["contact_force"]
+    assert np.abs(f - g).max() < 2e-3 * np.ptp(g)  # measured 0.038 N of 50 N peak to peak

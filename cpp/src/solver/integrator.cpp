@@ -78,6 +78,9 @@ struct RunContext {
 };
 
 constexpr double kMultiplierStep = 1e-6;  // s
+// A failure within this many steps of a scheduled event's restart is retried once from the
+// event with the run's first step (see the solve loop).
+constexpr long kEventRetrySteps = 20;
 double multiplier_scale(double h) { return h > 0 ? std::min(1.0, h / kMultiplierStep) : 1.0; }
 
 // IDA's error weights 1 / (rtol |y_i| + atol_i) in one pass (its own takes four)
@@ -858,6 +861,10 @@ Result Integrator::run(const ProgressFn& progress) {
   auto event_due = [&](double t) { return model_.next_event_time(t - ttol) <= t + ttol; };
   // A scheduled event changes the state (e.g. re-indexes the busbar window): apply it, then
   // restart IDA with consistent y' from there.
+  // The state a scheduled event's restart started from, kept for one retry (below).
+  std::vector<double> y_event, yp_event;
+  double t_event = 0;
+  bool event_retry_open = false;
   auto apply_events = [&](double t) -> std::string {
     model_.apply_events(t, y, yp);
     harvest();
@@ -876,6 +883,8 @@ Result Integrator::run(const ProgressFn& progress) {
     ctx.partials_valid = false;
     st.reinits++;
     st.scheduled_events++;
+    y_event.assign(y, y + n), yp_event.assign(yp, yp + n), t_event = t;
+    event_retry_open = err.empty();
     return err.empty() ? err : "restart after the event at t = " + num(t) + " s: " + err;
   };
   for (size_t k = k0; k < times.size(); ++k) {
@@ -890,6 +899,29 @@ Result Integrator::run(const ProgressFn& progress) {
       }
       realtype tret = tcur;
       const int flag = IDASolve(s.ida, tout, &tret, s.y, s.yp, IDA_NORMAL);
+      long steps_since_restart = 0;
+      if (flag < 0 && event_retry_open &&
+          IDAGetNumSteps(s.ida, &steps_since_restart) == IDA_SUCCESS &&
+          steps_since_restart <= kEventRetrySteps) {
+        // Failed right after an event's restart at the step IDA was taking: the event can
+        // leave an initial layer of stiff, overdamped rows (e.g. the rotation of the window's
+        // new end node on fine meshes, which decays in 1e-7 s) that no step near the last one
+        // passes. Retry once from the event's state with the run's first step (0: IDA's own
+        // estimate from y'), from which IDA resolves the layer and grows its steps again.
+        harvest();
+        std::copy(y_event.begin(), y_event.end(), y);
+        std::copy(yp_event.begin(), yp_event.end(), yp);
+        IDASetInitStep(s.ida, opt_.initial_step);
+        if (IDAReInit(s.ida, t_event, s.y, s.yp) < 0)
+          return finish("failed", "IDA restart at t = " + num(t_event) + " s failed");
+        ctx.partials_valid = false;
+        st.reinits++;
+        st.event_restart_retries++;
+        event_retry_open = false;
+        tcur = t_event;
+        tstop = std::nan("");  // set again before the next solve
+        continue;
+      }
       if (flag < 0) {
         realtype tfail = tret;
         IDAGetCurrentTime(s.ida, &tfail);
@@ -919,6 +951,9 @@ Result Integrator::run(const ProgressFn& progress) {
         return finish("failed", msg);
       }
       tcur = tret;
+      if (event_retry_open && IDAGetNumSteps(s.ida, &steps_since_restart) == IDA_SUCCESS &&
+          steps_since_restart > kEventRetrySteps)
+        event_retry_open = false;
       if (flag == IDA_ROOT_RETURN) {
         st.root_returns++;
         // Each restart resets IDA's own step count: bound the switches too, so that a
@@ -945,6 +980,7 @@ Result Integrator::run(const ProgressFn& progress) {
             return finish("failed", "IDA restart at t = " + num(tret) + " s failed");
           ctx.partials_valid = false;
           st.reinits++;
+          event_retry_open = false;
         }
         if (tret >= tout) break;
         continue;
