@@ -172,29 +172,6 @@ Pose<T> pose_of(bool moving, int nf, const T* q) {
   return pose_with(moving, nf, q, [](const V4<T>& p) { return rotation(p); });
 }
 
-// pose_of for a body whose q's are the residual's inner duals, q[k] = variable in slot first + k:
-// its rotation matrix depends on the four Euler parameters alone, so it is formed on 4-wide
-// duals and placed in their slots. The kQ-wide product rule gives the same numbers in those
-// slots (every operation acts slot by slot) and zeros in the others, at several times the
-// cost: this was the joints' hottest kernel in the residual.
-template <int kQ>
-Pose<ad::Dual<double, kQ>> seeded_pose(bool moving, int nf, const ad::Dual<double, kQ>* q,
-                                       int first) {
-  using D = ad::Dual<double, kQ>;
-  using D4 = ad::Dual<double, 4>;
-  return pose_with(moving, nf, q, [first](const V4<D>& p) {
-    const M3<D4> A4 = rotation(V4<D4>{D4::variable(p[0].v, 0), D4::variable(p[1].v, 1),
-                                      D4::variable(p[2].v, 2), D4::variable(p[3].v, 3)});
-    M3<D> A;
-    for (int i = 0; i < 3; ++i)
-      for (int j = 0; j < 3; ++j) {
-        A[i][j] = D(A4[i][j].v);
-        for (int k = 0; k < 4; ++k) A[i][j].d[first + 3 + k] = A4[i][j].d[k];
-      }
-    return A;
-  });
-}
-
 // A marker on a (possibly flexible) body: its position in the body frame s(q_f), the modal
 // shapes of that position (phi) and of its small rotation (psi), each [3][nf].
 struct MarkerShape {
@@ -260,10 +237,100 @@ struct MarkerDirections {
   bool flex_;
   V3<T> th_;
 };
+
+// A body's marker as a joint's Phi sees it: its world position and the world directions of
+// body-frame vectors at it. PoseView forms them on the pose's own scalars (any dual).
 template <class T>
-V3<T> marker_dir(const MarkerShape& ms, const Pose<T>& b, const V3<double>& h) {
-  return MarkerDirections<T>(ms, b)(h);
-}
+struct PoseView {
+  PoseView(const Pose<T>& pose, const MarkerShape& ms) : pose_(pose), ms_(ms) {}
+  V3<T> position() const { return add(pose_.r, mul(pose_.A, marker_s(ms_, pose_))); }
+  MarkerDirections<T> directions() const { return MarkerDirections<T>(ms_, pose_); }
+
+ private:
+  Pose<T> pose_;
+  const MarkerShape& ms_;
+};
+
+// The residual's view (doubles in, the joint's kQ-wide duals over the q's of both bodies
+// out): the values on doubles and the derivatives by the body's own q's (slots first ..
+// first + 7 + nf) in closed form, d/dr = I, d/dp_k = (dA/dp_k) x, d/dq_f = A times the
+// marker's shapes. Each is the sum the product rule forms on the wide duals, with the terms
+// it adds as zeros left out and the others in the same order: the same numbers, without
+// carrying kQ slots, most of them zero, through every product of the marker kinematics
+// (the joints were a quarter of a rigid-flexible run: perf, 2026-12-24).
+template <int kQ>
+struct FastView {
+  using D = ad::Dual<double, kQ>;
+  FastView(bool moving, int nf, const double* q, const MarkerShape& ms, int first)
+      : moving_(moving), nf_(moving ? nf : 0), first_(first), ms_(ms) {
+    if (moving_) {
+      using D4 = ad::Dual<double, 4>;
+      const M3<D4> A4 = rotation(V4<D4>{D4::variable(q[3], 0), D4::variable(q[4], 1),
+                                        D4::variable(q[5], 2), D4::variable(q[6], 3)});
+      r_ = {q[0], q[1], q[2]};
+      for (int i = 0; i < 3; ++i)
+        for (int j = 0; j < 3; ++j) {
+          A_[i][j] = A4[i][j].v;
+          for (int k = 0; k < 4; ++k) dA_[k][i][j] = A4[i][j].d[k];
+        }
+    }
+    s_ = ms.s0;
+    if (nf_) s_ = add(s_, shape_times(ms.phi, nf_, q + 7));
+    flex_ = nf_ && !ms.psi.empty();
+    if (flex_) th_ = shape_times(ms.psi, nf_, q + 7);
+  }
+  V3<D> position() const {
+    const V3<double> P = add(r_, mul(A_, s_));
+    V3<D> out{D(P[0]), D(P[1]), D(P[2])};
+    if (!moving_) return out;
+    for (int i = 0; i < 3; ++i) out[i].d[first_ + i] = 1.0;
+    rotate_slots(s_, out);
+    if (ms_.phi.empty()) return out;  // a marker off the FE nodes: no elastic displacement
+    for (int j = 0; j < nf_; ++j) {
+      const V3<double> c = mul(A_, V3<double>{ms_.phi[j], ms_.phi[nf_ + j], ms_.phi[2 * nf_ + j]});
+      for (int i = 0; i < 3; ++i) out[i].d[first_ + 7 + j] = c[i];
+    }
+    return out;
+  }
+  struct Directions {
+    const FastView& b;
+    V3<D> operator()(const V3<double>& h) const {
+      V3<double> hh = h;
+      if (b.flex_) hh = add(hh, cross(b.th_, hh));
+      const V3<double> w = mul(b.A_, hh);
+      V3<D> out{D(w[0]), D(w[1]), D(w[2])};
+      if (!b.moving_) return out;
+      b.rotate_slots(hh, out);
+      if (b.flex_)
+        for (int j = 0; j < b.nf_; ++j) {
+          const int nf = b.nf_;
+          const V3<double> psi{b.ms_.psi[j], b.ms_.psi[nf + j], b.ms_.psi[2 * nf + j]};
+          const V3<double> c = mul(b.A_, cross(psi, h));
+          for (int i = 0; i < 3; ++i) out[i].d[b.first_ + 7 + j] = c[i];
+        }
+      return out;
+    }
+  };
+  Directions directions() const { return Directions{*this}; }
+
+ private:
+  // the Euler parameters' slots of A x: (dA/dp_k) x
+  void rotate_slots(const V3<double>& x, V3<D>& out) const {
+    for (int k = 0; k < 4; ++k)
+      for (int i = 0; i < 3; ++i)
+        out[i].d[first_ + 3 + k] = dA_[k][i][0] * x[0] + dA_[k][i][1] * x[1] + dA_[k][i][2] * x[2];
+  }
+  bool moving_;
+  int nf_;
+  int first_;
+  const MarkerShape& ms_;
+  V3<double> r_{0.0, 0.0, 0.0};
+  M3<double> A_{{{1.0, 0.0, 0.0}, {0.0, 1.0, 0.0}, {0.0, 0.0, 1.0}}};
+  M3<double> dA_[4]{};
+  V3<double> s_{0.0, 0.0, 0.0};
+  bool flex_ = false;
+  V3<double> th_{0.0, 0.0, 0.0};
+};
 
 }  // namespace
 
@@ -480,8 +547,8 @@ class JointElement : public ElementT<JointElement> {
   int n_local() const { return bi() + bj() + 2 * m_; }
 
   // Three conditions that fix the relative orientation (satisfied at the reference).
-  template <class D>
-  void orientation(const MarkerDirections<D>& di, const MarkerDirections<D>& dj, D* out) const {
+  template <class D, class DI, class DJ>
+  void orientation(const DI& di, const DJ& dj, D* out) const {
     const V3<double> ex{1, 0, 0}, ey{0, 1, 0}, ez{0, 0, 1};
     const V3<D> xi = di(ex), yi = di(ey), zi = di(ez);
     const V3<D> yj = dj(rel_[1]), zj = dj(rel_[2]), xj = dj(rel_[0]);
@@ -490,10 +557,11 @@ class JointElement : public ElementT<JointElement> {
     out[2] = dot(zi, xj);
   }
 
-  template <class D>
-  void phi(const Pose<D>& pi, const Pose<D>& pj, const D& t, D* out) const {
-    const V3<D> Pi = add(pi.r, mul(pi.A, marker_s(si_, pi)));
-    V3<D> Pj = add(pj.r, mul(pj.A, marker_s(sj_, pj)));
+  // bi, bj: the markers' views (PoseView, FastView)
+  template <class D, class BI, class BJ>
+  void phi(const BI& bi, const BJ& bj, const D& t, D* out) const {
+    const V3<D> Pi = bi.position();
+    V3<D> Pj = bj.position();
     if (jp_.type == JointType::Prescribed)
       for (int k = 0; k < 3; ++k)
         Pj[k] = Pj[k] + D(jp_.amplitude[k]) *
@@ -506,7 +574,8 @@ class JointElement : public ElementT<JointElement> {
       case JointType::Revolute:
       case JointType::Rotor: {
         for (int k = 0; k < 3; ++k) out[k] = d[k];
-        const MarkerDirections<D> di(si_, pi), dj(sj_, pj);
+        const auto di = bi.directions();
+        const auto dj = bj.directions();
         const V3<D> h = di(hi_);
         const V3<D> F = dj(fj_), G = dj(gj_);
         out[3] = dot(h, F);
@@ -520,21 +589,21 @@ class JointElement : public ElementT<JointElement> {
         break;
       }
       case JointType::PointInPlane:
-        out[0] = dot(marker_dir(sj_, pj, nj_), d);
+        out[0] = dot(bj.directions()(nj_), d);
         break;
       case JointType::Driven:
-        out[0] = dot(marker_dir(sj_, pj, nj_), d) - D(jp_.offset) - D(jp_.speed) * t;
+        out[0] = dot(bj.directions()(nj_), d) - D(jp_.offset) - D(jp_.speed) * t;
         break;
       case JointType::Fixed:
       case JointType::Prescribed:
         for (int k = 0; k < 3; ++k) out[k] = d[k];
-        orientation(MarkerDirections<D>(si_, pi), MarkerDirections<D>(sj_, pj), out + 3);
+        orientation(bi.directions(), bj.directions(), out + 3);
         break;
       case JointType::Prismatic: {
-        const MarkerDirections<D> dj(sj_, pj);
+        const auto dj = bj.directions();
         out[0] = dot(dj(fj_), d);
         out[1] = dot(dj(gj_), d);
-        orientation(MarkerDirections<D>(si_, pi), dj, out + 2);
+        orientation(bi.directions(), dj, out + 2);
         break;
       }
     }
@@ -571,7 +640,8 @@ class JointElement : public ElementT<JointElement> {
       run_q<S, 2 * (7 + kMaxModes) + 1>(t, y, yp, r);
   }
   // Phi and its q- and t-derivatives (inner duals, width kQ) with the outer scalar S.
-  // For the residual (S = double) Phi is evaluated on the inner duals directly. For a
+  // For the residual (S = double) Phi is evaluated on the inner duals, from the markers'
+  // positions and directions with their q-derivatives in closed form (FastView). For a
   // Jacobian (S a dual over the element's local unknowns) evaluating Phi on Dual<S, kQ>
   // carried the outer derivatives of every local unknown (up to 40 or more) through the
   // whole joint geometry, although Phi depends on the q's alone: that was 8.5 ms of the
@@ -586,10 +656,7 @@ class JointElement : public ElementT<JointElement> {
     const int nqi = mi_ ? 7 + nfi_ : 0, nqj = mj_ ? 7 + nfj_ : 0;
     const int oi = 0, oj = bi(), tvar = nqi + nqj;
     if constexpr (std::is_same_v<S, double>) {
-      std::array<D, 7 + kMaxModes> qi, qj;
-      for (int k = 0; k < nqi; ++k) qi[k] = D::variable(y[oi + k], k);
-      for (int k = 0; k < nqj; ++k) qj[k] = D::variable(y[oj + k], nqi + k);
-      phi(seeded_pose<kQ>(mi_, nfi_, qi.data(), 0), seeded_pose<kQ>(mj_, nfj_, qj.data(), nqi),
+      phi(FastView<kQ>(mi_, nfi_, y + oi, si_, 0), FastView<kQ>(mj_, nfj_, y + oj, sj_, nqi),
           D::variable(S(t), tvar), ph);
     } else {
       // the layout of Dual<S, kQ> with S narrowed to the q's (t is no unknown): every
@@ -601,8 +668,8 @@ class JointElement : public ElementT<JointElement> {
       for (int k = 0; k < nqj; ++k)
         qj[k] = H::variable(In::variable(ad::value(y[oj + k]), nqi + k), nqi + k);
       H h[6];
-      phi(pose_of<H>(mi_, nfi_, qi.data()), pose_of<H>(mj_, nfj_, qj.data()),
-          H::variable(In(t), tvar), h);
+      phi(PoseView<H>(pose_of<H>(mi_, nfi_, qi.data()), si_),
+          PoseView<H>(pose_of<H>(mj_, nfj_, qj.data()), sj_), H::variable(In(t), tvar), h);
       static_assert(std::is_same_v<decltype(ad::value(S{})), double>,
                     "S: a first-order dual over doubles");
       constexpr int N = static_cast<int>(std::tuple_size_v<decltype(S{}.d)>);
