@@ -134,7 +134,7 @@ PenaltyContact::PenaltyContact(std::string name, const Busbar& beam, const Conta
   force_unknown_ = cp.rows.size() > 1 || cp.cols.size() > 2 || beam_.modal();
 }
 
-PenaltyContact::State PenaltyContact::evaluate(double t, const double* y) const {
+PenaltyContact::State PenaltyContact::evaluate(double t, const double* y, bool gradients) const {
   State s;
   s.on_beam = beam_.surface(body_.contact_x(t), surf_);
   s.surf = &surf_;
@@ -152,7 +152,10 @@ PenaltyContact::State PenaltyContact::evaluate(double t, const double* y) const 
     if (sp.R != 0) w += sp.R * y[offset()];  // static correction (damping 0: no rate needed)
   }
   if (current_.cols.empty()) body_.contact_structure(current_);
-  body_.contact_point(t, y, current_);
+  if (gradients)
+    body_.contact_point(t, y, current_);
+  else
+    body_.contact_values(t, y, current_);
   s.body = &current_;
   s.d = current_.pos - w - p_.gap0;
   s.ddot = current_.vel - wdot;
@@ -201,7 +204,7 @@ void PenaltyContact::residual(double t, const double* y, const double*, double* 
 void PenaltyContact::jacobian(double t, const double* y, const double*, double,
                               JacobianSink& J) const {
   if (!force_unknown_) return jacobian_direct(t, y, J);
-  const State s = evaluate(t, y);
+  const State s = evaluate(t, y, true);
   const Index lam = offset();
   const double f = y[lam];
   const ContactPoint& b = *s.body;
@@ -254,7 +257,7 @@ void PenaltyContact::residual_direct(double t, const double* y, double* r) const
 }
 
 void PenaltyContact::jacobian_direct(double t, const double* y, JacobianSink& J) const {
-  const State s = evaluate(t, y);
+  const State s = evaluate(t, y, true);
   if (!s.active_jacobian) return;
   const double k = p_.stiffness, c = p_.damping, v = body_.contact_speed();
   const ContactPoint& b = *s.body;

@@ -1472,13 +1472,18 @@ void MultibodySystem::evaluate_outputs(double t, const double* y, const double* 
   }
 }
 
+struct MarkerContactShape {
+  MarkerShape ms;
+};
+
 MarkerContact::MarkerContact(const MultibodySystem& system, Marker marker, double x0, double speed)
     : system_(system), marker_(marker), x0_(x0), speed_(speed) {
   if (marker.body < 0 || marker.body >= system.n_bodies())
     throw std::invalid_argument("contact marker: must be on a body of the system");
   if (!std::isfinite(x0) || !std::isfinite(speed))
     throw std::invalid_argument("contact marker: x0 and speed must be finite");
-  marker_shape(&system.body(marker.body), marker);
+  shape_ = std::make_shared<const MarkerContactShape>(
+      MarkerContactShape{marker_shape(&system.body(marker.body), marker)});
 }
 
 void MarkerContact::contact_structure(ContactPoint& cp) const {
@@ -1498,14 +1503,13 @@ namespace {
 // The marker's lateral position, velocity and reaction with their derivatives over the body
 // block, on duals of width W >= the block.
 template <int W>
-void marker_contact_point(const MultibodySystem& system_, const Marker& marker_, const double* y,
-                          ContactPoint& cp) {
+void marker_contact_point(const MultibodySystem& system_, const Marker& marker_,
+                          const MarkerShape& ms, const double* y, ContactPoint& cp) {
   using D = ad::Dual<double, W>;
   const int b = marker_.body, nf = system_.n_modes(b), n = system_.block_size(b), nu = 6 + nf;
   const double* blk = y + system_.q_index(b);
   std::array<D, W> x;
   for (int k = 0; k < n; ++k) x[k] = D::variable(blk[k], k);
-  const MarkerShape ms = marker_shape(&system_.body(b), marker_);
   V3<D> P, Pd, s;
   M3<D> A;
   marker_state(ms, true, nf, x.data(), P, Pd, s, A);
@@ -1530,9 +1534,25 @@ void MarkerContact::contact_point(double, const double* y, ContactPoint& cp) con
   const int n = system_.block_size(marker_.body);
   if (static_cast<int>(cp.cols.size()) != n) contact_structure(cp);
   if (n <= 13 + 2 * kMidModes)
-    marker_contact_point<13 + 2 * kMidModes>(system_, marker_, y, cp);
+    marker_contact_point<13 + 2 * kMidModes>(system_, marker_, shape_->ms, y, cp);
   else
-    marker_contact_point<kMaxBlock>(system_, marker_, y, cp);
+    marker_contact_point<kMaxBlock>(system_, marker_, shape_->ms, y, cp);
+}
+
+void MarkerContact::contact_values(double, const double* y, ContactPoint& cp) const {
+  // marker_contact_point on doubles: the residual takes no gradient, and the duals' values
+  // are these very numbers
+  const int b = marker_.body, nf = system_.n_modes(b), n = system_.block_size(b), nu = 6 + nf;
+  if (static_cast<int>(cp.cols.size()) != n) contact_structure(cp);
+  const MarkerShape& ms = shape_->ms;
+  V3<double> P, Pd, s;
+  M3<double> A;
+  marker_state(ms, true, nf, y + system_.q_index(b), P, Pd, s, A);
+  std::array<double, 6 + kMaxModes> gen{};
+  apply_force(ms, nf, s, A, V3<double>{0.0, -1.0, 0.0}, gen.data());
+  cp.pos = P[1];
+  cp.vel = Pd[1];
+  for (int r = 0; r < nu; ++r) cp.gen[r] = gen[r];
 }
 
 }  // namespace pcsim::mb

@@ -22,6 +22,10 @@ class ContactBody {
  public:
   virtual ~ContactBody() = default;
   virtual void contact_point(double t, const double* y, ContactPoint& cp) const = 0;
+  // pos, vel and gen only (what the residual needs): the gradients may be left as they were.
+  virtual void contact_values(double t, const double* y, ContactPoint& cp) const {
+    contact_point(t, y, cp);
+  }
   // Structure only (cols and rows), for the Jacobian pattern.
   virtual void contact_structure(ContactPoint& cp) const = 0;
   virtual double contact_x(double t) const = 0;  // position along the track

@@ -104,7 +104,8 @@ class PenaltyContact : public Component {
     // untouched state sees the contact stiffness (the residual is continuous there).
     bool active_jacobian = false;
   };
-  State evaluate(double t, const double* y) const;
+  // gradients: the body's (for the Jacobian); the residual, roots and outputs need none
+  State evaluate(double t, const double* y, bool gradients = false) const;
 
  private:
   const Busbar& beam_;

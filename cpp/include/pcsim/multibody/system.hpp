@@ -254,6 +254,7 @@ class MarkerContact : public ContactBody {
  public:
   MarkerContact(const MultibodySystem& system, Marker marker, double x0, double speed);
   void contact_point(double t, const double* y, ContactPoint& cp) const override;
+  void contact_values(double t, const double* y, ContactPoint& cp) const override;
   void contact_structure(ContactPoint& cp) const override;
   double contact_x(double t) const override { return x0_ + speed_ * t; }
   double contact_speed() const override { return speed_; }
@@ -262,6 +263,7 @@ class MarkerContact : public ContactBody {
   const MultibodySystem& system_;
   Marker marker_;
   double x0_, speed_;
+  std::shared_ptr<const struct MarkerContactShape> shape_;  // the marker's shapes, made once
 };
 
 }  // namespace pcsim::mb
