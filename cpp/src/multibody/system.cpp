@@ -1500,16 +1500,22 @@ void MarkerContact::contact_structure(ContactPoint& cp) const {
 }
 
 namespace {
-// The marker's lateral position, velocity and reaction with their derivatives over the body
-// block, on duals of width W >= the block.
-template <int W>
+// The marker's lateral position, velocity and reaction, with their derivatives over the body
+// block if D is a dual (of width >= the block), on doubles (values only: the residual's) if
+// D is double, the duals' values being these very numbers.
+template <class D, int N>
 void marker_contact_point(const MultibodySystem& system_, const Marker& marker_,
                           const MarkerShape& ms, const double* y, ContactPoint& cp) {
-  using D = ad::Dual<double, W>;
+  constexpr bool gradients = !std::is_same_v<D, double>;
   const int b = marker_.body, nf = system_.n_modes(b), n = system_.block_size(b), nu = 6 + nf;
   const double* blk = y + system_.q_index(b);
-  std::array<D, W> x;
-  for (int k = 0; k < n; ++k) x[k] = D::variable(blk[k], k);
+  std::array<D, N> x;
+  for (int k = 0; k < n; ++k) {
+    if constexpr (gradients)
+      x[k] = D::variable(blk[k], k);
+    else
+      x[k] = blk[k];
+  }
   V3<D> P, Pd, s;
   M3<D> A;
   marker_state(ms, true, nf, x.data(), P, Pd, s, A);
@@ -1517,15 +1523,16 @@ void marker_contact_point(const MultibodySystem& system_, const Marker& marker_,
   std::array<D, 6 + kMaxModes> gen;
   for (auto& g : gen) g = D(0.0);
   apply_force(ms, nf, s, A, V3<D>{D(0.0), D(-1.0), D(0.0)}, gen.data());
-  cp.pos = P[1].v;
-  cp.vel = Pd[1].v;
-  for (int k = 0; k < n; ++k) {
-    cp.dpos[k] = P[1].d[k];
-    cp.dvel[k] = Pd[1].d[k];
-  }
-  for (int r = 0; r < nu; ++r) {
-    cp.gen[r] = gen[r].v;
-    for (int k = 0; k < n; ++k) cp.dgen[r * n + k] = gen[r].d[k];
+  cp.pos = ad::value(P[1]);
+  cp.vel = ad::value(Pd[1]);
+  for (int r = 0; r < nu; ++r) cp.gen[r] = ad::value(gen[r]);
+  if constexpr (gradients) {
+    for (int k = 0; k < n; ++k) {
+      cp.dpos[k] = P[1].d[k];
+      cp.dvel[k] = Pd[1].d[k];
+    }
+    for (int r = 0; r < nu; ++r)
+      for (int k = 0; k < n; ++k) cp.dgen[r * n + k] = gen[r].d[k];
   }
 }
 }  // namespace
@@ -1534,25 +1541,16 @@ void MarkerContact::contact_point(double, const double* y, ContactPoint& cp) con
   const int n = system_.block_size(marker_.body);
   if (static_cast<int>(cp.cols.size()) != n) contact_structure(cp);
   if (n <= 13 + 2 * kMidModes)
-    marker_contact_point<13 + 2 * kMidModes>(system_, marker_, shape_->ms, y, cp);
+    marker_contact_point<ad::Dual<double, 13 + 2 * kMidModes>, 13 + 2 * kMidModes>(
+        system_, marker_, shape_->ms, y, cp);
   else
-    marker_contact_point<kMaxBlock>(system_, marker_, shape_->ms, y, cp);
+    marker_contact_point<ad::Dual<double, kMaxBlock>, kMaxBlock>(system_, marker_, shape_->ms, y,
+                                                                 cp);
 }
 
 void MarkerContact::contact_values(double, const double* y, ContactPoint& cp) const {
-  // marker_contact_point on doubles: the residual takes no gradient, and the duals' values
-  // are these very numbers
-  const int b = marker_.body, nf = system_.n_modes(b), n = system_.block_size(b), nu = 6 + nf;
-  if (static_cast<int>(cp.cols.size()) != n) contact_structure(cp);
-  const MarkerShape& ms = shape_->ms;
-  V3<double> P, Pd, s;
-  M3<double> A;
-  marker_state(ms, true, nf, y + system_.q_index(b), P, Pd, s, A);
-  std::array<double, 6 + kMaxModes> gen{};
-  apply_force(ms, nf, s, A, V3<double>{0.0, -1.0, 0.0}, gen.data());
-  cp.pos = P[1];
-  cp.vel = Pd[1];
-  for (int r = 0; r < nu; ++r) cp.gen[r] = gen[r];
+  if (static_cast<int>(cp.cols.size()) != system_.block_size(marker_.body)) contact_structure(cp);
+  marker_contact_point<double, kMaxBlock>(system_, marker_, shape_->ms, y, cp);
 }
 
 }  // namespace pcsim::mb

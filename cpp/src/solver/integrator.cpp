@@ -859,12 +859,22 @@ Result Integrator::run(const ProgressFn& progress) {
   double tcur = t_first, tstop = t_last;
   const double ttol = 1e-12 * std::max(1.0, std::abs(t_last));
   auto event_due = [&](double t) { return model_.next_event_time(t - ttol) <= t + ttol; };
-  // A scheduled event changes the state (e.g. re-indexes the busbar window): apply it, then
-  // restart IDA with consistent y' from there.
   // The state a scheduled event's restart started from, kept for one retry (below).
   std::vector<double> y_event, yp_event;
   double t_event = 0;
   bool event_retry_open = false;
+  // IDA restarted at t from (y, yp), with first step h0 (< 0: as last set). Its counters
+  // start again: the callers harvest them first.
+  auto reinit = [&](double t, double h0) {
+    if (h0 >= 0) IDASetInitStep(s.ida, h0);
+    const bool ok = IDAReInit(s.ida, t, s.y, s.yp) >= 0;
+    ctx.partials_valid = false;
+    st.reinits++;
+    event_retry_open = false;
+    return ok;
+  };
+  // A scheduled event changes the state (e.g. re-indexes the busbar window): apply it, then
+  // restart IDA with consistent y' from there.
   auto apply_events = [&](double t) -> std::string {
     model_.apply_events(t, y, yp);
     harvest();
@@ -876,16 +886,16 @@ Result Integrator::run(const ProgressFn& progress) {
     // the constrained multibody's Newton iteration no longer converges (ill-conditioned)
     // (the larger of the last and the next step: the last may be cut short by the stop time)
     realtype h_last = 0, h_next = 0;
-    if (IDAGetLastStep(s.ida, &h_last) == IDA_SUCCESS &&
-        IDAGetCurrentStep(s.ida, &h_next) == IDA_SUCCESS && std::max(h_last, h_next) > 0)
-      IDASetInitStep(s.ida, std::max(h_last, h_next));
-    if (err.empty() && IDAReInit(s.ida, t, s.y, s.yp) < 0) err = "IDA restart failed";
-    ctx.partials_valid = false;
-    st.reinits++;
+    const double h = IDAGetLastStep(s.ida, &h_last) == IDA_SUCCESS &&
+                             IDAGetCurrentStep(s.ida, &h_next) == IDA_SUCCESS
+                         ? std::max(h_last, h_next)
+                         : 0.0;
+    if (err.empty() && !reinit(t, h > 0 ? h : -1.0)) err = "IDA restart failed";
     st.scheduled_events++;
+    if (!err.empty()) return "restart after the event at t = " + num(t) + " s: " + err;
     y_event.assign(y, y + n), yp_event.assign(yp, yp + n), t_event = t;
-    event_retry_open = err.empty();
-    return err.empty() ? err : "restart after the event at t = " + num(t) + " s: " + err;
+    event_retry_open = true;
+    return err;
   };
   for (size_t k = k0; k < times.size(); ++k) {
     const double tout = times[k];
@@ -899,10 +909,12 @@ Result Integrator::run(const ProgressFn& progress) {
       }
       realtype tret = tcur;
       const int flag = IDASolve(s.ida, tout, &tret, s.y, s.yp, IDA_NORMAL);
-      long steps_since_restart = 0;
-      if (flag < 0 && event_retry_open &&
-          IDAGetNumSteps(s.ida, &steps_since_restart) == IDA_SUCCESS &&
-          steps_since_restart <= kEventRetrySteps) {
+      if (event_retry_open) {  // closed once IDA got going after the event
+        long steps_since_restart = 0;
+        IDAGetNumSteps(s.ida, &steps_since_restart);
+        event_retry_open = steps_since_restart <= kEventRetrySteps;
+      }
+      if (flag < 0 && event_retry_open) {
         // Failed right after an event's restart at the step IDA was taking: the event can
         // leave an initial layer of stiff, overdamped rows (e.g. the rotation of the window's
         // new end node on fine meshes, which decays in 1e-7 s) that no step near the last one
@@ -911,13 +923,9 @@ Result Integrator::run(const ProgressFn& progress) {
         harvest();
         std::copy(y_event.begin(), y_event.end(), y);
         std::copy(yp_event.begin(), yp_event.end(), yp);
-        IDASetInitStep(s.ida, opt_.initial_step);
-        if (IDAReInit(s.ida, t_event, s.y, s.yp) < 0)
+        if (!reinit(t_event, opt_.initial_step))
           return finish("failed", "IDA restart at t = " + num(t_event) + " s failed");
-        ctx.partials_valid = false;
-        st.reinits++;
         st.event_restart_retries++;
-        event_retry_open = false;
         tcur = t_event;
         tstop = std::nan("");  // set again before the next solve
         continue;
@@ -951,9 +959,6 @@ Result Integrator::run(const ProgressFn& progress) {
         return finish("failed", msg);
       }
       tcur = tret;
-      if (event_retry_open && IDAGetNumSteps(s.ida, &steps_since_restart) == IDA_SUCCESS &&
-          steps_since_restart > kEventRetrySteps)
-        event_retry_open = false;
       if (flag == IDA_ROOT_RETURN) {
         st.root_returns++;
         // Each restart resets IDA's own step count: bound the switches too, so that a
@@ -975,12 +980,8 @@ Result Integrator::run(const ProgressFn& progress) {
           }
         if (opt_.reinit_at_roots) {
           harvest();
-          IDASetInitStep(s.ida, opt_.initial_step);  // as at the start (0: IDA's estimate)
-          if (IDAReInit(s.ida, tret, s.y, s.yp) < 0)
+          if (!reinit(tret, opt_.initial_step))  // as at the start (0: IDA's estimate)
             return finish("failed", "IDA restart at t = " + num(tret) + " s failed");
-          ctx.partials_valid = false;
-          st.reinits++;
-          event_retry_open = false;
         }
         if (tret >= tout) break;
         continue;

@@ -75,7 +75,7 @@ struct SolverStats {
   long steps = 0, residual_evals = 0, jacobian_evals = 0, jacobian_fresh = 0, nonlinear_iterations = 0,
        nonlinear_failures = 0, error_test_failures = 0, linear_setups = 0, linear_solves = 0,
        klu_symbolic = 0, klu_numeric = 0, klu_pivoting = 0, root_returns = 0, reinits = 0, scheduled_events = 0, static_iterations = 0,
-       event_restart_retries = 0;  // restarts after an event retried from IDA's own first step
+       event_restart_retries = 0;  // restarts after an event redone with the run's first step
   int last_order = 0;
   double last_step = 0;
   double wall_total = 0, wall_residual = 0, wall_jacobian = 0, wall_linear_setup = 0,
