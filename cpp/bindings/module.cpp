@@ -48,6 +48,12 @@ py::dict stats_dict(const SolverStats& s) {
   d["wall_linear_setup"] = s.wall_linear_setup;
   d["wall_linear_solve"] = s.wall_linear_solve;
   d["wall_static"] = s.wall_static;
+  if (!s.order_steps.empty()) {  // SolverOptions::step_report
+    py::dict groups;  // most first
+    for (const auto& [name, steps] : s.step_groups) groups[py::str(name)] = steps;
+    d["step_groups"] = groups;
+    d["order_steps"] = s.order_steps;
+  }
   d["n_unknowns"] = s.n_unknowns;
   d["jacobian_nnz"] = s.jacobian_nnz;
   return d;
@@ -459,7 +465,8 @@ PYBIND11_MODULE(_core, m) {
       .def_readwrite("max_nonlinear_iterations", &SolverOptions::max_nonlinear_iterations)
       .def_readwrite("nonlinear_convergence_coef", &SolverOptions::nonlinear_convergence_coef)
       .def_readwrite("delta_cj_setup", &SolverOptions::delta_cj_setup)
-      .def_readwrite("jacobian_reuse_steps", &SolverOptions::jacobian_reuse_steps);
+      .def_readwrite("jacobian_reuse_steps", &SolverOptions::jacobian_reuse_steps)
+      .def_readwrite("step_report", &SolverOptions::step_report);
 
   py::class_<Result>(m, "Result")
       .def_property_readonly("t", [](const Result& r) { return to_array(r.t); })

@@ -4,6 +4,7 @@
 #include <cstdio>
 #include <stdexcept>
 #include <string>
+#include <utility>
 
 #include "check.hpp"
 #include "pcsim/loads/moving_loads.hpp"
@@ -206,6 +207,57 @@ int main() {
     opt.klu_ordering = "metis";
     CHECK(rejected_naming(opt, "solver.klu_ordering"),
           "klu_ordering = 'metis' rejected, naming solver.klu_ordering");
+  }
+  {  // the step report names what sets the step: of two uncoupled oscillators released from
+     // rest to the same 1 mm static deflection, the one 20x faster carries the larger local
+     // errors and sets nearly every step, whichever of the two it is; the report only reads
+     // IDA's estimates, so the run is the same as without it
+    auto run = [&](double f_a, double f_b, bool report) {
+      Model m;
+      for (auto [name, f] : {std::pair{"a", f_a}, std::pair{"b", f_b}}) {
+        const double kk = std::pow(2 * M_PI * f, 2);
+        OscillatorParams o;
+        o.masses = {1.0};
+        o.stiffness = {kk};
+        o.damping = {0.02 * 2 * std::sqrt(kk)};  // 2 % of critical
+        o.static_force = {kk * 1e-3};
+        m.add<Oscillator>(name, o);
+      }
+      m.finalize();
+      SolverOptions opt;
+      opt.t_end = 2.0;
+      opt.static_equilibrium = false;
+      opt.step_report = report;
+      Integrator integ(m, opt);
+      Result r = integ.run();
+      CHECK(r.status == "ok", "two oscillators: %s", r.message.c_str());
+      return r;
+    };
+    for (const char* fast : {"a", "b"}) {
+      const bool a_fast = fast[0] == 'a';
+      const Result r = run(a_fast ? 20.0 : 1.0, a_fast ? 1.0 : 20.0, true);
+      long groups = 0, orders = 0, fast_steps = 0;
+      for (const auto& [name, n] : r.stats.step_groups) {
+        groups += n;
+        if (name.rfind(std::string(fast) + " ", 0) == 0) fast_steps += n;
+      }
+      for (long n : r.stats.order_steps) orders += n;
+      CHECK(groups == r.stats.steps && orders == r.stats.steps,
+            "every step counted once: %ld by group, %ld by order, of %ld", groups, orders,
+            r.stats.steps);
+      CHECK(fast_steps > 0.9 * r.stats.steps, "the 20 Hz oscillator '%s' set %ld of %ld steps",
+            fast, fast_steps, r.stats.steps);
+      CHECK(!r.stats.step_groups.empty() &&
+                r.stats.step_groups.front().first.rfind(std::string(fast) + " mass 1", 0) == 0,
+            "most steps first: '%s'", r.stats.step_groups.front().first.c_str());
+      const Result plain = run(a_fast ? 20.0 : 1.0, a_fast ? 1.0 : 20.0, false);
+      CHECK(plain.stats.step_groups.empty() && plain.stats.order_steps.empty(),
+            "no report unless asked for");
+      CHECK(plain.stats.steps == r.stats.steps && plain.outputs == r.outputs,
+            "the report changes nothing: %ld and %ld steps", plain.stats.steps, r.stats.steps);
+      std::printf("step report, '%s' at 20 Hz: %ld of %ld steps on it\n", fast, fast_steps,
+                  r.stats.steps);
+    }
   }
   return pcsim_report("test_integrator");
 }

@@ -123,7 +123,7 @@ Busbar::Busbar(std::string name, BusbarParams p) : Component(std::move(name)), p
   }
   free_.assign(2 * nn, -1);
   for (Index d = 0; d < 2 * nn; ++d)
-    if (!fixed[d]) free_[d] = n_free_++;
+    if (!fixed[d]) free_[d] = n_free_++, dof_of_free_.push_back(d);
   if (n_free_ == 0) throw std::invalid_argument("busbar: every dof is fixed");
   setup_sponges();
   update_brackets();
@@ -500,11 +500,20 @@ std::string Busbar::describe_unknown(Index local) const {
   }
   const bool vel = local >= n_free_;
   const Index f = vel ? local - n_free_ : local;
-  for (Index d = 0; d < 2 * n_nodes(); ++d)
-    if (free_[d] == f)
-      return name() + (d % 2 == 0 ? " v" : " theta") + " at x = " +
-             fmt(origin_ + p_.node_x[d / 2]) + " m" + (vel ? " (momentum row)" : "");
-  return Component::describe_unknown(local);
+  if (f < 0 || f >= n_free_) return Component::describe_unknown(local);
+  const Index d = dof_of_free_[f];
+  return name() + (d % 2 == 0 ? " v" : " theta") + " at x = " + fmt(origin_ + p_.node_x[d / 2]) +
+         " m" + (vel ? " (momentum row)" : "");
+}
+
+std::string Busbar::unknown_group(Index local) const {
+  if (modal()) return describe_unknown(local);  // each mode on its own
+  const bool vel = local >= n_free_;
+  const Index f = vel ? local - n_free_ : local;
+  if (f < 0 || f >= n_free_) return Component::unknown_group(local);
+  const bool v = dof_of_free_[f] % 2 == 0;
+  return name() + (v ? (vel ? " deflection rates" : " deflections")
+                     : (vel ? " rotation rates" : " rotations"));
 }
 
 std::vector<OutputInfo> Busbar::outputs() const {

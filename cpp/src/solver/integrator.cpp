@@ -1,9 +1,11 @@
 #include "pcsim/solver/integrator.hpp"
 #include "pcsim/solver/fast_nvector.hpp"
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <cstring>
+#include <map>
 #include <memory>
 #include <sstream>
 #include <stdexcept>
@@ -53,6 +55,23 @@ std::string num(double v) {
   return s.str();
 }
 
+// SolverOptions::step_report's tallies.
+struct StepReport {
+  std::vector<int> group;          // per unknown: its group, -1 if out of the error test
+  std::vector<std::string> names;  // per group
+  std::vector<long> count;         // per group
+  std::vector<long> orders;        // per order
+  N_Vector ele = nullptr, ewt = nullptr;
+  long counted = 0;  // IDA's steps since its last (re)start already counted
+  StepReport() = default;
+  StepReport(const StepReport&) = delete;
+  StepReport& operator=(const StepReport&) = delete;
+  ~StepReport() {
+    if (ele) N_VDestroy(ele);
+    if (ewt) N_VDestroy(ewt);
+  }
+};
+
 // Everything the C callbacks need.
 struct RunContext {
   const Model* model = nullptr;
@@ -75,7 +94,33 @@ struct RunContext {
   std::vector<Index> multipliers;  // algebraic unknowns of kind 2
   double* ewt = nullptr;           // IDA's own weight vector, as last filled
   double multiplier_scale = 1.0;   // applied to it now
+  StepReport* report = nullptr;    // SolverOptions::step_report
 };
+
+// The step IDA completed last, unless counted already: against its order, and against the
+// group of the unknown with the largest |e_i| w_i of those in the error test, with the
+// weights that step was tested with (IDA's weight vector before it is refilled for the next).
+void report_step(RunContext* ctx) {
+  StepReport& r = *ctx->report;
+  long nst = 0;
+  if (IDAGetNumSteps(ctx->ida, &nst) != IDA_SUCCESS || nst <= r.counted) return;
+  int order = 0;
+  if (IDAGetLastOrder(ctx->ida, &order) != IDA_SUCCESS ||
+      IDAGetEstLocalErrors(ctx->ida, r.ele) != IDA_SUCCESS ||
+      IDAGetErrWeights(ctx->ida, r.ewt) != IDA_SUCCESS)
+    return;
+  const double *e = N_VGetArrayPointer(r.ele), *w = N_VGetArrayPointer(r.ewt);
+  int worst = -1;
+  double largest = -1;
+  for (size_t i = 0; i < r.group.size(); ++i)
+    if (r.group[i] >= 0 && std::abs(e[i]) * w[i] > largest)
+      largest = std::abs(e[i]) * w[i], worst = r.group[i];
+  const long steps = nst - r.counted;  // one, unless a step went by unseen
+  if (worst >= 0) r.count[worst] += steps;
+  if (order >= static_cast<int>(r.orders.size())) r.orders.resize(order + 1, 0);
+  r.orders[order] += steps;
+  r.counted = nst;
+}
 
 constexpr double kMultiplierStep = 1e-6;  // s
 // A failure within this many steps of a scheduled event's restart is retried once from the
@@ -86,6 +131,7 @@ double multiplier_scale(double h) { return h > 0 ? std::min(1.0, h / kMultiplier
 // IDA's error weights 1 / (rtol |y_i| + atol_i) in one pass (its own takes four)
 int error_weights_cb(N_Vector y, N_Vector ewt, void* user) {
   auto* ctx = static_cast<RunContext*>(user);
+  if (ctx->report && ctx->ida) report_step(ctx);  // before ewt is refilled
   const sunindextype n = N_VGetLength(y);
   const double* yv = N_VGetArrayPointer(y);
   double* w = N_VGetArrayPointer(ewt);
@@ -699,7 +745,20 @@ Result Integrator::run(const ProgressFn& progress) {
   RunContext ctx;
   ctx.model = &model_;
   ctx.stats = &st;
+  StepReport report;
   auto finish = [&](const std::string& status, const std::string& msg) {
+    if (ctx.report) {  // most first
+      st.step_groups.clear();
+      for (size_t g = 0; g < report.names.size(); ++g)
+        if (report.count[g] > 0) st.step_groups.push_back({report.names[g], report.count[g]});
+      std::stable_sort(st.step_groups.begin(), st.step_groups.end(),
+                       [](const auto& a, const auto& b) { return a.second > b.second; });
+      st.order_steps = report.orders;
+      ctx.report = nullptr;
+    }
+    // before the run's SUNDIALS context goes
+    if (report.ele) N_VDestroy(report.ele), report.ele = nullptr;
+    if (report.ewt) N_VDestroy(report.ewt), report.ewt = nullptr;
     res.status = status;
     res.message = msg;
     st.wall_total = seconds_since(twall);
@@ -804,6 +863,23 @@ Result Integrator::run(const ProgressFn& progress) {
     ctx.rtol = opt_.rtol;
     ctx.atol = av;
     ctx.ida = s.ida;
+    if (opt_.step_report) {
+      report.ele = N_VClone(s.y);
+      report.ewt = N_VClone(s.y);
+      report.group.assign(n, -1);
+      std::map<std::string, int> index;
+      for (auto& c : model_.components())
+        for (Index l = 0; l < c->size(); ++l) {
+          const Index i = c->offset() + l;
+          if (ids[i] == 0.0) continue;  // algebraic: out of the error test
+          const auto [it, added] =
+              index.try_emplace(c->unknown_group(l), static_cast<int>(report.names.size()));
+          if (added) report.names.push_back(it->first);
+          report.group[i] = it->second;
+        }
+      report.count.assign(report.names.size(), 0);
+      ctx.report = &report;
+    }
     for (Index i = 0; i < n; ++i)
       if (kinds[i] == 2 && ids[i] == 0.0) ctx.multipliers.push_back(i);
     ctx.reuse_steps = opt_.jacobian_reuse_steps;
@@ -836,6 +912,7 @@ Result Integrator::run(const ProgressFn& progress) {
 
   // Statistics are per IDA (re)initialisation; sum them.
   auto harvest = [&]() {
+    if (ctx.report) report_step(&ctx);  // the last step before a restart or the end
     long v = 0;
     IDAGetNumSteps(s.ida, &v), st.steps += v;
     IDAGetNumResEvals(s.ida, &v), st.residual_evals += v;
@@ -868,6 +945,7 @@ Result Integrator::run(const ProgressFn& progress) {
   auto reinit = [&](double t, double h0) {
     if (h0 >= 0) IDASetInitStep(s.ida, h0);
     const bool ok = IDAReInit(s.ida, t, s.y, s.yp) >= 0;
+    report.counted = 0;
     ctx.partials_valid = false;
     st.reinits++;
     event_retry_open = false;

@@ -178,6 +178,14 @@ SOLVER = Section(
             "with the automatic atol (1e-9) the contact-force SD is within 1 % (0.65 % "
             "measured) of an order-5 run at rtol 1e-8 "
             "(tests/python/test_coupled_accuracy.py).")),
+        Param("step_report", bool, "-", default=False, doc=(
+            "Report what sets the step. After every step, the unknown with the largest "
+            "weighted local error estimate of those in the error test is counted against its "
+            "group (e.g. the busbar's rotation rates, a body's Euler parameter e1, a mode), "
+            "and the step against its BDF order: the solver statistics gain step_groups "
+            "(group: steps, most first) and order_steps (steps at each order, index = "
+            "order). It only reads IDA's estimates: the run is the same bit for bit. Off by "
+            "default (one more pass over the unknowns per step).")),
     ),
     checks=(_check_steps, _check_atol),
 )

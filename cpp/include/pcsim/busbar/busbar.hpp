@@ -131,6 +131,7 @@ class Busbar : public Component {
                 JacobianSink& J) const override;
   std::vector<OutputInfo> outputs() const override;
   std::string describe_unknown(Index local) const override;
+  std::string unknown_group(Index local) const override;
   double next_event_time(double t) const override;
   void apply_event(double t, double* y, double* yp) override;
   // Line position of the window's first node (0 without a window).
@@ -166,6 +167,7 @@ class Busbar : public Component {
  private:
   BusbarParams p_;
   std::vector<Index> free_;  // nodal dof -> local free index or -1
+  std::vector<Index> dof_of_free_;  // local free index -> nodal dof
   Index n_free_ = 0;
   Index n_modes_ = 0;
   std::vector<double> node_shapes_;  // modal form: (2 n_nodes) x n_modes, fixed dofs 0

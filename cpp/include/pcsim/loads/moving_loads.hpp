@@ -41,6 +41,11 @@ class Oscillator : public Component, public ContactBody {
     for (Index i = 0; i < size(); ++i) kind[i] = i < size() / 2 ? 0 : 1;
   }
   Index size() const override { return 2 * n_; }
+  std::string describe_unknown(Index local) const override {
+    const bool vel = local >= n_;
+    return name() + " mass " + std::to_string((vel ? local - n_ : local) + 1) +
+           (vel ? " velocity" : " displacement");
+  }
   void linear_part(Triplets& a0, Triplets& a1) const override;
   void residual(double t, const double* y, const double* yp, double* r) const override;
   std::vector<OutputInfo> outputs() const override;

@@ -63,6 +63,10 @@ class Component {
   virtual std::string describe_unknown(Index local) const {
     return name() + " unknown " + std::to_string(local);
   }
+  // The group the owned unknown `local` belongs to in the solver's step report
+  // (SolverOptions::step_report): one name for the unknowns of one physical kind, e.g. every
+  // node's rotation rate of a busbar. Default: the unknown itself.
+  virtual std::string unknown_group(Index local) const { return describe_unknown(local); }
   // Named outputs sampled at output times.
   virtual std::vector<OutputInfo> outputs() const { return {}; }
   virtual void evaluate_outputs(double /*t*/, const double* /*y*/, const double* /*yp*/,

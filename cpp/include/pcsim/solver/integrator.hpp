@@ -3,6 +3,7 @@
 // initial values, root events, statistics, partial results on failure.
 #include <functional>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "pcsim/solver/model.hpp"
@@ -65,6 +66,12 @@ struct SolverOptions {
   // IDA restarted. The iteration matrix only steers Newton; the error test and Newton's
   // convergence test, which set the accuracy, are unchanged.
   int jacobian_reuse_steps = 0;
+  // What sets the step: after every step, the unknown with the largest weighted local error
+  // estimate |e_i| w_i of those in the error test is counted against its group
+  // (Component::unknown_group), and the step against its order (SolverStats::step_groups,
+  // order_steps). It reads IDA's estimates and changes nothing in the run; one pass over the
+  // unknowns per step.
+  bool step_report = false;
   std::vector<double> initial_state; // if set: the start state instead of the model's guess
                                      // (e.g. a steady state solved elsewhere)
 
@@ -83,6 +90,10 @@ struct SolverStats {
   Index n_unknowns = 0, jacobian_nnz = 0;
   Index lu_nnz = 0;  // nonzeros of KLU's L + U (last factorization): the cost of a solve
   std::string klu_ordering;  // the ordering used: "amd" or "colamd"
+  // SolverOptions::step_report: steps whose largest weighted local error estimate lay in each
+  // unknown group (most first), and steps taken at each order (index = order; 0 unused)
+  std::vector<std::pair<std::string, long>> step_groups;
+  std::vector<long> order_steps;
 };
 
 struct Event {
