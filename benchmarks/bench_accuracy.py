@@ -115,6 +115,9 @@ def run_child(case: str, solver: dict) -> dict:
                                    if isinstance(v, (int, float))},
            "t_end": float(res.time[-1]) if res.time.size else 0.0,
            "error_norm": cfg["solver.error_norm"], "rtol": cfg["solver.rtol"]}
+    if "step_groups" in res.stats:  # --step-report
+        out["step_groups"] = dict(res.stats["step_groups"])
+        out["order_steps"] = list(res.stats["order_steps"])
     if res.ok:
         f = res.signals["contact_force"][res.time >= T_SKIP - 1e-12]
         out["force"] = {"mean": float(f.mean()), "std": float(f.std()),
@@ -171,6 +174,12 @@ def line(name: str, r: dict, ref: dict | None) -> str:
          f"{sim / st['wall_total']:6.3g}x real time)  steps {st['steps']:6.0f}  "
          f"Newton/step {st['nonlinear_iterations'] / max(st['steps'], 1):.2f}  "
          f"err.test fails {st['error_test_failures']:.0f}")
+    if "step_groups" in r:
+        n = max(st["steps"], 1)
+        top = list(r["step_groups"].items())[:3]
+        s += ("\n           what sets the step: " +
+              ", ".join(f"{g} {100 * c / n:.0f} %" for g, c in top) +
+              "; steps at orders 1-5: " + " ".join(str(c) for c in r["order_steps"][1:]))
     if ref:
         e = errors(r, ref)
         worst = max(abs(v) for v in e.values())
@@ -190,6 +199,11 @@ def main() -> int:
                     help="run these cases 10x tighter than the reference and store the gap")
     ap.add_argument("--variants", default=",".join(VARIANTS),
                     help="comma-separated subset of " + ", ".join(VARIANTS))
+    ap.add_argument("--step-report", action="store_true",
+                    help="run the variants with solver.step_report and print what sets the "
+                         "step (the groups of unknowns with the largest local error "
+                         "estimates, and the steps at each BDF order); costs about 1-2 %% "
+                         "of the core time")
     ap.add_argument("--timeout", type=float, default=3600.0, help="per run, s")
     ap.add_argument("--json", help="write every figure to this file")
     a = ap.parse_args()
@@ -260,7 +274,8 @@ def main() -> int:
         else:
             print(f"  no reference stored (--make-reference {case})")
         for v in a.variants.split(","):
-            r = run(case, VARIANTS[v], a.timeout)
+            r = run(case, {**VARIANTS[v], **({"step_report": True} if a.step_report else {})},
+                    a.timeout)
             r["variant"] = v
             results.append(r)
             print(line(v, r, ref), flush=True)
