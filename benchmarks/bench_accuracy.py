@@ -78,6 +78,9 @@ STAND_IN = {"car-10000": ("car-1000", ("oscillator-1000", "oscillator-10000"))}
 REFERENCE = {"rtol": 1e-8, "atol": 1e-11}
 TIGHTER = {"rtol": 1e-9, "atol": 1e-12}
 VARIANTS = {"default": {}, "rms": {"error_norm": "rms"},
+            # KLU on the whole first-order system (the default eliminates the kinematic rows
+            # where that makes the solve cheaper: solver.kinematic_elimination)
+            "whole-klu": {"kinematic_elimination": "off"},
             # the busbar's modal form (busbar.modal_cutoff_hz) with the static correction
             "modal-100": {"busbar.modal_cutoff_hz": 100.0},
             "modal-200": {"busbar.modal_cutoff_hz": 200.0},

@@ -34,6 +34,7 @@ py::dict stats_dict(const SolverStats& s) {
   d["klu_numeric"] = s.klu_numeric;
   d["klu_pivoting"] = s.klu_pivoting;
   d["lu_nnz"] = s.lu_nnz;
+  d["eliminated_rows"] = s.eliminated_rows;
   d["klu_ordering"] = s.klu_ordering;
   d["root_returns"] = s.root_returns;
   d["reinits"] = s.reinits;
@@ -448,6 +449,7 @@ PYBIND11_MODULE(_core, m) {
       .def_readwrite("error_norm", &SolverOptions::error_norm)
       .def_readwrite("error_norm_block", &SolverOptions::error_norm_block)
       .def_readwrite("klu_ordering", &SolverOptions::klu_ordering)
+      .def_readwrite("kinematic_elimination", &SolverOptions::kinematic_elimination)
       .def_readwrite("max_step", &SolverOptions::max_step)
       .def_readwrite("initial_step", &SolverOptions::initial_step)
       .def_readwrite("max_steps", &SolverOptions::max_steps)

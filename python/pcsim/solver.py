@@ -37,6 +37,7 @@ def options(settings: Mapping[str, Any] | None = None, *, multibody: bool, t_end
     o.error_norm = s["error_norm"]  # see solver.error_norm
     o.klu_ordering = s["klu_ordering"]
     o.step_report = s["step_report"]
+    o.kinematic_elimination = s["kinematic_elimination"]
     o.atol = s["atol"] or (1e-9 if multibody else 1e-8)  # see solver.atol
     o.max_step, o.initial_step = s["max_step"], s["initial_step"]
     if o.initial_step == 0.0 and multibody:

@@ -6,6 +6,8 @@
 #include <string>
 #include <utility>
 
+#include <Eigen/Dense>
+
 #include "check.hpp"
 #include "pcsim/loads/moving_loads.hpp"
 #include "pcsim/solver/integrator.hpp"
@@ -258,6 +260,92 @@ int main() {
       std::printf("step report, '%s' at 20 Hz: %ld of %ld steps on it\n", fast, fast_steps,
                   r.stats.steps);
     }
+  }
+  {  // the kinematic rows' elimination before KLU against a dense LU of the whole system: 40
+     // beam-like pairs (row y_i: cj y_i - v_i; row v_i: banded in both y and v), three dense
+     // unsymmetric rows, an algebraic row of pattern {i, j} (not eliminated: not
+     // differential), and a chain of such rows z -> w -> y_3 -> v_3, of which only z is
+     // eliminated (a partner is kept: w and y_3); then one kinematic pivot of 0, which falls
+     // back to factoring the whole matrix
+    const int pairs = 40, n = 2 * pairs + 6;
+    const double cj = 537.0;
+    Eigen::MatrixXd D = Eigen::MatrixXd::Zero(n, n);
+    std::vector<double> ids(n, 1.0);
+    unsigned seed = 12345;
+    auto rnd = [&]() { seed = seed * 1103515245u + 12345u; return ((seed >> 8) % 20001) / 10000.0 - 1.0; };
+    for (int i = 0; i < pairs; ++i) {
+      const int y = i, v = pairs + i;
+      D(y, y) = cj, D(y, v) = -1.0;
+      for (int d = -1; d <= 1; ++d) {
+        const int j = i + d;
+        if (j < 0 || j >= pairs) continue;
+        D(v, j) = (d == 0 ? 50.0 : 0.0) + rnd();
+        D(v, pairs + j) = (d == 0 ? 80.0 : 0.0) + rnd();
+      }
+    }
+    const int m0 = 2 * pairs;  // three dense rows and columns (a "multibody" block)
+    for (int a = 0; a < 3; ++a) {
+      D(m0 + a, m0 + a) = 20.0 + rnd();
+      for (int b = 0; b < 3; ++b) if (a != b) D(m0 + a, m0 + b) = rnd();
+      for (int k = 0; k < 6; ++k) D(m0 + a, 7 * k + a) = rnd(), D(pairs + 7 * k + a + 1, m0 + a) = rnd();
+    }
+    const int alg = m0 + 3, z = m0 + 4, w = m0 + 5;
+    ids[alg] = 0.0;  // algebraic, pattern {alg, 5}: kept
+    D(alg, alg) = 3.0, D(alg, 5) = 1.0, D(5 + pairs, alg) = 0.5;
+    D(z, z) = cj, D(z, w) = -2.0, D(w, w) = cj, D(w, 3) = -1.0;  // chain z -> w -> y_3
+    D(pairs + 3, z) = 0.7, D(pairs + 9, w) = 0.4;
+    auto csc = [&](const Eigen::MatrixXd& M, std::vector<Index>& cp, std::vector<Index>& ri,
+                   std::vector<double>& vx) {
+      cp.assign(1, 0), ri.clear(), vx.clear();
+      for (int c = 0; c < n; ++c) {
+        for (int r = 0; r < n; ++r)
+          if (M(r, c) != 0.0 || r == c) ri.push_back(r), vx.push_back(M(r, c));
+        cp.push_back(static_cast<Index>(ri.size()));
+      }
+    };
+    Eigen::VectorXd bb(n);
+    for (int i = 0; i < n; ++i) bb(i) = rnd();
+    const std::vector<double> b(bb.data(), bb.data() + n);
+    for (int variant = 0; variant < 3; ++variant) {
+      Eigen::MatrixXd M = D;
+      if (variant == 2) M(7, 7) = 0.0;  // a kinematic pivot of 0 (structurally there)
+      std::vector<Index> cp, ri;
+      std::vector<double> vx;
+      csc(M, cp, ri, vx);
+      const Eigen::VectorXd exact = M.fullPivLu().solve(bb);
+      const bool eliminate = variant != 1;
+      const KluSolveCheck r = klu_solve_once(n, cp, ri, vx, ids, b, eliminate ? "auto" : "off");
+      double err = 0, scale = exact.cwiseAbs().maxCoeff();
+      for (int i = 0; i < n; ++i) err = std::max(err, std::abs(r.x[i] - exact(i)));
+      CHECK(r.ok && err < 1e-11 * scale, "variant %d: error %.3g of %.3g", variant, err, scale);
+      // the pairs' rows but y_3's, and z
+      const Index expected = eliminate ? pairs : 0;
+      CHECK(r.eliminable_rows == expected, "variant %d: %ld rows eliminable, expected %ld",
+            variant, static_cast<long>(r.eliminable_rows), static_cast<long>(expected));
+      // the cheaper solve kept (variant 0: both factored); otherwise the whole system
+      const bool whole = variant != 0 || r.whole_cost < r.reduced_cost;
+      CHECK(r.factored_whole == whole && r.eliminated_rows == (whole ? 0 : expected),
+            "variant %d: whole matrix factored %d (costs: reduced %.0f, whole %.0f), %ld rows "
+            "eliminated", variant, static_cast<int>(r.factored_whole), r.reduced_cost,
+            r.whole_cost, static_cast<long>(r.eliminated_rows));
+      CHECK(variant != 0 || (r.reduced_cost > 0 && r.whole_cost > 0), "both factored");
+      std::printf("kinematic elimination, variant %d: %ld rows (solve cost reduced %.0f, whole "
+                  "%.0f), error %.2g\n", variant, static_cast<long>(r.eliminated_rows),
+                  r.reduced_cost, r.whole_cost, err / scale);
+      if (variant == 0) {  // "on": eliminated without trying the whole system
+        const KluSolveCheck on = klu_solve_once(n, cp, ri, vx, ids, b, "on");
+        double e_on = 0;
+        for (int i = 0; i < n; ++i) e_on = std::max(e_on, std::abs(on.x[i] - exact(i)));
+        CHECK(on.ok && !on.factored_whole && on.eliminated_rows == pairs && on.whole_cost == 0 &&
+                  e_on < 1e-11 * scale,
+              "'on': %ld rows, whole %d, error %.3g", static_cast<long>(on.eliminated_rows),
+              static_cast<int>(on.factored_whole), e_on);
+      }
+    }
+    SolverOptions opt;
+    opt.kinematic_elimination = "yes";
+    CHECK(rejected_naming(opt, "solver.kinematic_elimination"),
+          "kinematic_elimination = 'yes' rejected, naming the option");
   }
   return pcsim_report("test_integrator");
 }

@@ -364,12 +364,18 @@ def test_a_failed_restart_after_a_shift_is_retried_from_the_shift(request):
     one passes. Measured before the retry: the 1 km crossing failed at the shift at
     t = 12.58 s (3.13 s with bare ends), repeated error-test failures at the end node's theta.
     The retry restarts once from the shift's state with IDA's own first step. Checked
-    against the same run with steps capped at 0.2 ms, which never needs a retry."""
+    against the same run with steps capped at 0.2 ms, which never needs a retry. The case's
+    first restart fails with KLU on the whole first-order system; with the kinematic rows
+    eliminated (the default) the round-off differs and this restart passes (the 1 km
+    crossing on this mesh still takes 8 retries in 86 shifts, measured): the default run
+    must agree too."""
     cfg = load_config(request.config.rootpath / "examples" / "oscillator_multispan.toml")
     cfg = cfg.with_overrides({"busbar.probes": [], "busbar.elements_per_span": 80,
                               "busbar.n_spans": 20, "busbar.window_spans": 8,
                               "busbar.window_lag_spans": 2, "busbar.window_sponge_spans": 2,
                               "busbar.window_static_end_spans": 0, "simulation.t_end": 2.2})
+    default = pcsim.simulate(cfg)
+    cfg = cfg.with_overrides({"solver.kinematic_elimination": "off"})
     r = pcsim.simulate(cfg)
     capped = pcsim.simulate(cfg.with_overrides({"solver.max_step": 2e-4}))
     assert r.ok and capped.ok, (r.message, capped.message)
@@ -378,3 +384,5 @@ def test_a_failed_restart_after_a_shift_is_retried_from_the_shift(request):
     assert capped.stats["event_restart_retries"] == 0
     f, g = r.signals["contact_force"], capped.signals["contact_force"]
     assert np.abs(f - g).max() < 2e-3 * np.ptp(g)  # measured 0.038 N of 50 N peak to peak
+    assert default.ok, default.message
+    assert np.abs(default.signals["contact_force"] - g).max() < 2e-3 * np.ptp(g)

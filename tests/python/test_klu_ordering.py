@@ -22,9 +22,9 @@ OSCILLATOR["busbar"].update(n_spans=4, probes=[15.0])
 OSCILLATOR["simulation"]["t_end"] = 0.5
 
 
-def _run(base, ordering):
+def _run(base, ordering, **solver):
     d = {k: dict(v) for k, v in base.items()}
-    d["solver"] = {**d.get("solver", {}), "klu_ordering": ordering}
+    d["solver"] = {**d.get("solver", {}), "klu_ordering": ordering, **solver}
     r = simulate(load_config_dict(d))
     assert r.ok, r.message
     return r
@@ -48,11 +48,21 @@ def test_auto_keeps_the_sparser_factors_and_the_result(base, chosen):
     scale = np.abs(f["amd"]).max()
     assert np.abs(f["colamd"] - f["amd"]).max() < 1e-3 * scale
     if base is CAR:
-        assert nnz["colamd"] < 0.9 * nnz["amd"]  # measured 26 057 against 30 619 (1 221 unknowns)
+        # KLU on the whole first-order system: measured 26 057 against 30 619 (1 221
+        # unknowns), 19 763 against 24 603 on this 40 m car; with the kinematic rows
+        # eliminated AMD's factors are 22 480 and COLAMD's of the whole system still the
+        # sparsest, which the run then keeps (solver.kinematic_elimination = 'auto')
+        whole = {o: _run(base, o, kinematic_elimination="off").stats["lu_nnz"]
+                 for o in ("amd", "colamd")}
+        assert whole["colamd"] < 0.9 * whole["amd"]
+        assert nnz["auto"] <= min(whole.values())
 
 
 def test_bad_ordering_names_the_key():
     d = {k: dict(v) for k, v in OSCILLATOR.items()}
     d["solver"] = {**d["solver"], "klu_ordering": "metis"}
     with pytest.raises(ConfigError, match="solver.klu_ordering"):
+        load_config_dict(d)
+    d["solver"] = {**d["solver"], "klu_ordering": "auto", "kinematic_elimination": "maybe"}
+    with pytest.raises(ConfigError, match="solver.kinematic_elimination"):
         load_config_dict(d)

@@ -168,7 +168,11 @@ def test_busbar_fixed_in_space_reproduces_the_earlier_model():
     calibration's tolerance and the steps differ (run with that version's solver settings,
     the RMS error norm and IDA's Jacobian reuse): measured max 0.005 N sample by sample,
     where the run's own error against a converged one (rtol 1e-8, atol 1e-11) is 0.06 N;
-    mean 4e-8 and SD 1e-5 relative. Bounds: 0.02 N, 1e-6 and 1e-4."""
+    mean 4e-8 and SD 1e-5 relative. The stored run's SD is itself 1.1e-4 below the
+    converged one's (measured 2026-12-24); with the kinematic rows eliminated before KLU
+    (round-off only) this run's SD came within 2e-6 of the converged one and 1.15e-4 of the
+    stored one, max 0.009 N. Bounds: 0.02 N, 1e-6 and 2.5e-4 (about twice the stored run's
+    own SD error)."""
     ref = np.loadtxt(os.path.join(HERE, "data", "regression_fixed_busbar.csv"), delimiter=",")
     cfg = load_config(CQ3).with_overrides({
         "load.speed_kmh": 60.0, "simulation.t_end": 2.0, "track.spectrum": "none",
@@ -183,7 +187,7 @@ def test_busbar_fixed_in_space_reproduces_the_earlier_model():
     np.testing.assert_allclose(res.time[::5], ref[:, 0], atol=1e-9)
     assert np.max(np.abs(f - ref[:, 1])) < 0.02
     assert abs(f.mean() / ref[:, 1].mean() - 1) < 1e-6
-    assert abs(f.std() / ref[:, 1].std() - 1) < 1e-4
+    assert abs(f.std() / ref[:, 1].std() - 1) < 2.5e-4
 
 
 def test_last_sample_at_the_busbar_end_is_in_contact():

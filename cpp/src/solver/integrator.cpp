@@ -271,14 +271,147 @@ void error_cb(int code, const char* module, const char* function, char* msg, voi
 // uround^(2/3), which happens on every setup for these systems (kinematic rows of order 1 next
 // to stiffness rows of order 1e8) and made it the largest cost. Here the pivots are renewed
 // only when the refactorization's reciprocal pivot growth shows them to be unstable.
-struct Klu {
-  klu_l_common common;
+// One matrix pattern's KLU analysis and factors.
+struct KluFactor {
   klu_l_symbolic* symbolic = nullptr;
   klu_l_numeric* numeric = nullptr;
+};
+
+// Rows i whose pattern is {i, j}, A_ii dy_i + A_ij dy_j = b_i: the kinematic rows y_i' - y_j = 0
+// of the busbar's and the oscillator's positions against their velocities (dy_i = (b_i -
+// A_ij dy_j) / A_ii, A_ii = cj). Their unknowns are eliminated before KLU, which factors the
+// remaining unknowns only: for the busbar the effective-stiffness form cj M + C + K / cj on
+// the velocities, half the unknowns and under half the factors' nonzeros of the first-order
+// system, solved the same to round-off.
+struct Elimination {
+  std::vector<SuiteSparse_long> row, partner, diag, off;  // per elimination e: i, j, A's
+                                                          // positions of A_ii and A_ij
+  std::vector<SuiteSparse_long> keep;  // reduced index -> full index
+  std::vector<SuiteSparse_long> rp, ri;  // the reduced matrix R (CSC)
+  std::vector<double> rx;
+  std::vector<SuiteSparse_long> slot;  // per entry of A: its place in rx (-1: an eliminated row)
+  std::vector<SuiteSparse_long> col_e;  // per column of A: its e if eliminated, else -1
+  // entries A_ki of the kept rows k in eliminated columns i = row[e]: R's right-hand side
+  // gets -A_ki b_i / A_ii; of those, the nonzero ones at the last setup (the contact's row
+  // holds every busbar dof it may visit, four of them nonzero at a time)
+  std::vector<SuiteSparse_long> coupling_row, coupling_e;
+  std::vector<SuiteSparse_long> nz_row, nz_e;
+  std::vector<double> nz_value;        // A_ki / A_ii
+  std::vector<double> inv_a, ratio;    // per e: 1 / A_ii, A_ij / A_ii
+  std::vector<double> rhs, b_row;      // work
+  bool empty() const { return row.empty(); }
+};
+
+// KLU as IDA's linear solver: the symbolic analysis once per run, then numeric refactorization
+// with the pivot order kept. SUNDIALS' own KLU module re-runs the full numeric factorization
+// (new pivots, fresh memory) whenever KLU's cheap diagonal-ratio estimate of rcond falls below
+// uround^(2/3), which happens on every setup for these systems (kinematic rows of order 1 next
+// to stiffness rows of order 1e8) and made it the largest cost. Here the pivots are renewed
+// only when the refactorization's reciprocal pivot growth shows them to be unstable.
+struct Klu {
+  klu_l_common common;
+  KluFactor reduced, whole;  // of R (kinematic rows eliminated) and of A itself
+  bool analysed = false;
+  int elimination = 2;       // SolverOptions::kinematic_elimination: 0 off, 1 on, 2 auto
+  std::vector<char> differential;  // per unknown: its row holds its derivative (A_ii = cj ...)
+  Elimination elim;
+  bool use_whole = false;    // the last setup factored A itself (no rows, or an A_ii of 0)
+  bool decided = false;      // reduced or whole chosen for the run (at the first reduced setup)
+  Index eliminable_rows = 0;
+  double reduced_cost = 0, whole_cost = 0;  // per solve, when decided
   SolverStats* stats = nullptr;
   long last_flag = 0;
   std::string ordering = "auto";  // SolverOptions::klu_ordering
 };
+
+// The eliminable rows of A's pattern (see Elimination), and R's pattern.
+void build_elimination(Elimination& el, SuiteSparse_long n, const SuiteSparse_long* ptr,
+                       const SuiteSparse_long* idx, const std::vector<char>& differential) {
+  std::vector<SuiteSparse_long> count(n, 0), other(n, -1), diag_pos(n, -1), other_pos(n, -1);
+  for (SuiteSparse_long c = 0; c < n; ++c)
+    for (SuiteSparse_long k = ptr[c]; k < ptr[c + 1]; ++k) {
+      const SuiteSparse_long r = idx[k];
+      count[r]++;
+      if (r == c) diag_pos[r] = k;
+      else other[r] = c, other_pos[r] = k;
+    }
+  std::vector<char> candidate(n, 0), is_partner(n, 0);
+  for (SuiteSparse_long i = 0; i < n; ++i)
+    if (differential[i] && count[i] == 2 && diag_pos[i] >= 0 && other[i] >= 0)
+      candidate[i] = 1, is_partner[other[i]] = 1;
+  std::vector<SuiteSparse_long> e_of(n, -1), red_of(n, -1);
+  for (SuiteSparse_long i = 0; i < n; ++i)
+    if (candidate[i] && !is_partner[i]) {  // its partner is kept: a partner is never eliminated
+      e_of[i] = static_cast<SuiteSparse_long>(el.row.size());
+      el.row.push_back(i), el.partner.push_back(other[i]);
+      el.diag.push_back(diag_pos[i]), el.off.push_back(other_pos[i]);
+    }
+  if (el.empty()) return;
+  for (SuiteSparse_long i = 0; i < n; ++i)
+    if (e_of[i] < 0) red_of[i] = static_cast<SuiteSparse_long>(el.keep.size()), el.keep.push_back(i);
+  const SuiteSparse_long m = static_cast<SuiteSparse_long>(el.keep.size());
+  // R's column of kept column c: A's kept rows of column c and of the eliminated columns
+  // whose partner is c
+  std::vector<std::vector<SuiteSparse_long>> cols(m);
+  auto target = [&](SuiteSparse_long c) { return e_of[c] < 0 ? red_of[c] : red_of[el.partner[e_of[c]]]; };
+  for (SuiteSparse_long c = 0; c < n; ++c)
+    for (SuiteSparse_long k = ptr[c]; k < ptr[c + 1]; ++k)
+      if (e_of[idx[k]] < 0) cols[target(c)].push_back(red_of[idx[k]]);
+  el.rp.assign(m + 1, 0);
+  for (SuiteSparse_long c = 0; c < m; ++c) {
+    auto& v = cols[c];
+    std::sort(v.begin(), v.end());
+    v.erase(std::unique(v.begin(), v.end()), v.end());
+    el.rp[c + 1] = el.rp[c] + static_cast<SuiteSparse_long>(v.size());
+    el.ri.insert(el.ri.end(), v.begin(), v.end());
+  }
+  el.rx.assign(el.ri.size(), 0.0);
+  el.slot.assign(ptr[n], -1);
+  el.col_e = e_of;
+  for (SuiteSparse_long c = 0; c < n; ++c)
+    for (SuiteSparse_long k = ptr[c]; k < ptr[c + 1]; ++k) {
+      const SuiteSparse_long r = idx[k];
+      if (e_of[r] >= 0) continue;
+      const SuiteSparse_long t = target(c);
+      const auto first = el.ri.begin() + el.rp[t], last = el.ri.begin() + el.rp[t + 1];
+      el.slot[k] = std::lower_bound(first, last, red_of[r]) - el.ri.begin();
+      if (e_of[c] >= 0) el.coupling_row.push_back(red_of[r]), el.coupling_e.push_back(e_of[c]);
+    }
+  el.inv_a.assign(el.row.size(), 0.0), el.ratio.assign(el.row.size(), 0.0);
+  el.rhs.assign(m, 0.0), el.b_row.assign(el.row.size(), 0.0);
+}
+
+// R's values from A's: false if an eliminated row's pivot A_ii is 0 or not finite.
+bool fill_reduced(Elimination& el, const SuiteSparse_long* ptr, const double* val) {
+  for (size_t e = 0; e < el.row.size(); ++e) {
+    const double a = val[el.diag[e]];
+    if (!(a != 0.0) || !std::isfinite(a)) return false;
+    el.inv_a[e] = 1.0 / a;
+    el.ratio[e] = val[el.off[e]] / a;
+  }
+  std::fill(el.rx.begin(), el.rx.end(), 0.0);
+  el.nz_row.clear(), el.nz_e.clear(), el.nz_value.clear();
+  size_t q = 0;
+  const auto n = static_cast<SuiteSparse_long>(el.col_e.size());
+  for (SuiteSparse_long c = 0; c < n; ++c) {
+    const SuiteSparse_long e = el.col_e[c];
+    for (SuiteSparse_long k = ptr[c]; k < ptr[c + 1]; ++k) {
+      const SuiteSparse_long sl = el.slot[k];
+      if (sl < 0) continue;
+      if (e < 0) {
+        el.rx[sl] += val[k];
+      } else {  // A_ki dy_i = A_ki (b_i - A_ij dy_j) / A_ii
+        el.rx[sl] -= val[k] * el.ratio[e];
+        if (val[k] != 0.0) {
+          el.nz_row.push_back(el.coupling_row[q]), el.nz_e.push_back(e);
+          el.nz_value.push_back(val[k] * el.inv_a[e]);
+        }
+        ++q;
+      }
+    }
+  }
+  return true;
+}
 
 // The symbolic analysis of a run's first matrix, with its first numeric factorization in
 // `numeric`: by AMD or COLAMD as `ordering` says, or for "auto" by both, keeping the one
@@ -323,6 +456,51 @@ Klu* klu_of(SUNLinearSolver S) { return static_cast<Klu*>(S->content); }
 SUNLinearSolver_Type klu_type(SUNLinearSolver) { return SUNLINEARSOLVER_DIRECT; }
 SUNLinearSolver_ID klu_id(SUNLinearSolver) { return SUNLINEARSOLVER_CUSTOM; }
 int klu_init(SUNLinearSolver) { return SUNLS_SUCCESS; }
+// Factors one matrix: its analysis the first time, then refactorization with the pivots kept.
+int klu_factor(Klu* k, KluFactor& f, SuiteSparse_long n, SuiteSparse_long* ptr,
+               SuiteSparse_long* idx, double* val) {
+  if (!f.symbolic) {
+    if (f.numeric) klu_l_free_numeric(&f.numeric, &k->common);
+    f.symbolic = first_analysis(k, n, ptr, idx, val, &f.numeric);
+    if (!f.symbolic) return SUNLS_PACKAGE_FAIL_UNREC;
+    if (f.numeric) {
+      k->stats->lu_nnz = f.numeric->lnz + f.numeric->unz;
+      return SUNLS_SUCCESS;
+    }
+  }
+  bool ok = false;
+  if (f.numeric) {
+    ok = klu_l_refactor(ptr, idx, val, f.symbolic, f.numeric, &k->common) &&
+         klu_l_rgrowth(ptr, idx, val, f.symbolic, f.numeric, &k->common) &&
+         k->common.rgrowth >= kMinPivotGrowth;
+  }
+  int flag = SUNLS_SUCCESS;
+  if (!ok) {
+    if (f.numeric) klu_l_free_numeric(&f.numeric, &k->common);
+    f.numeric = klu_l_factor(ptr, idx, val, f.symbolic, &k->common);
+    k->stats->klu_pivoting++;
+    // singular: IDA may recover with another step size (another cj)
+    if (!f.numeric) flag = SUNLS_PACKAGE_FAIL_REC;
+  }
+  k->stats->klu_numeric++;
+  if (f.numeric) k->stats->lu_nnz = f.numeric->lnz + f.numeric->unz;
+  return flag;
+}
+// What a solve costs, in factor nonzeros: KLU's triangular solves, plus the elimination's
+// own passes (the coupling's entries, structural: the first matrix, made for the consistent
+// initial values, has none of the stiffness's, the gather and the back substitution) at
+// half that each. Measured per solve, whole against reduced (one core): car on 1 km 162 against
+// 139 us, on 100 m 23.9 against 21.4 us, the oscillator's window 22.1 against 19.1 us, a
+// car on 40 m 13.2 (whole, COLAMD) against 15.2 us; the weight picks the faster in each.
+constexpr double kEliminationEntryCost = 0.5;
+double solve_cost(const KluFactor& f, const Elimination* el) {
+  if (!f.numeric) return HUGE_VAL;
+  double c = static_cast<double>(f.numeric->lnz + f.numeric->unz);
+  if (el)
+    c += kEliminationEntryCost *
+         static_cast<double>(el->coupling_row.size() + el->keep.size() + 2 * el->row.size());
+  return c;
+}
 int klu_setup(SUNLinearSolver S, SUNMatrix A) {
   Klu* k = klu_of(S);
   const auto t0 = Clock::now();
@@ -330,33 +508,67 @@ int klu_setup(SUNLinearSolver S, SUNMatrix A) {
   auto* ptr = reinterpret_cast<SuiteSparse_long*>(SUNSparseMatrix_IndexPointers(A));
   auto* idx = reinterpret_cast<SuiteSparse_long*>(SUNSparseMatrix_IndexValues(A));
   double* val = SUNSparseMatrix_Data(A);
+  if (!k->analysed) {
+    if (k->elimination > 0 && static_cast<SuiteSparse_long>(k->differential.size()) == n)
+      build_elimination(k->elim, n, ptr, idx, k->differential);
+    k->eliminable_rows = static_cast<Index>(k->elim.row.size());
+    k->analysed = true;
+  }
+  Elimination& el = k->elim;
+  const auto m = static_cast<SuiteSparse_long>(el.keep.size());
+  k->use_whole = el.empty() || !fill_reduced(el, ptr, val);
   int flag = SUNLS_SUCCESS;
-  bool fresh = false;  // factored anew in the analysis just made
-  if (!k->symbolic) {
-    if (k->numeric) klu_l_free_numeric(&k->numeric, &k->common);
-    k->symbolic = first_analysis(k, n, ptr, idx, val, &k->numeric);
-    if (!k->symbolic) flag = SUNLS_PACKAGE_FAIL_UNREC;
-    fresh = k->symbolic && k->numeric;
-  }
-  if (flag == SUNLS_SUCCESS && fresh) {
-    k->stats->lu_nnz = k->numeric->lnz + k->numeric->unz;
-  } else if (flag == SUNLS_SUCCESS) {
-    bool ok = false;
-    if (k->numeric) {
-      ok = klu_l_refactor(ptr, idx, val, k->symbolic, k->numeric, &k->common) &&
-           klu_l_rgrowth(ptr, idx, val, k->symbolic, k->numeric, &k->common) &&
-           k->common.rgrowth >= kMinPivotGrowth;
+  if (!k->use_whole && !k->decided) {
+    // The first matrix that can be reduced: factor it both ways and keep the cheaper solve
+    // for the run (where the multibody system dominates, the whole system's ordering can
+    // be sparser than the reduced one's: measured on a 40 m car, 19 763 against 22 438).
+    // One set of factors and the elimination's arrays at a time (peak memory): the reduced
+    // system is set up again if it is kept. Counted as one analysis and factorization.
+    SolverStats& st = *k->stats;
+    const long symbolic = st.klu_symbolic, numeric = st.klu_numeric, pivoting = st.klu_pivoting;
+    flag = klu_factor(k, k->reduced, m, el.rp.data(), el.ri.data(), el.rx.data());
+    const std::string reduced_ordering = st.klu_ordering;
+    k->reduced_cost = solve_cost(k->reduced, &el);
+    k->decided = true;
+    bool keep_reduced = flag == SUNLS_SUCCESS;
+    if (keep_reduced && k->elimination == 2) {  // "auto"
+      for (KluFactor* f : {&k->reduced, &k->whole}) {
+        if (f->numeric) klu_l_free_numeric(&f->numeric, &k->common);
+        if (f->symbolic) klu_l_free_symbolic(&f->symbolic, &k->common);
+      }
+      el = Elimination{};
+      const int whole_flag = klu_factor(k, k->whole, n, ptr, idx, val);
+      k->whole_cost = solve_cost(k->whole, nullptr);
+      keep_reduced = whole_flag != SUNLS_SUCCESS || k->reduced_cost <= k->whole_cost;
+      if (keep_reduced) {
+        if (k->whole.numeric) klu_l_free_numeric(&k->whole.numeric, &k->common);
+        if (k->whole.symbolic) klu_l_free_symbolic(&k->whole.symbolic, &k->common);
+        build_elimination(el, n, ptr, idx, k->differential);
+        fill_reduced(el, ptr, val);
+        const std::string ordering = k->ordering;
+        k->ordering = reduced_ordering;  // as chosen for it above
+        flag = klu_factor(k, k->reduced, m, el.rp.data(), el.ri.data(), el.rx.data());
+        k->ordering = ordering;
+      } else {
+        flag = whole_flag;
+      }
     }
-    if (!ok) {
-      if (k->numeric) klu_l_free_numeric(&k->numeric, &k->common);
-      k->numeric = klu_l_factor(ptr, idx, val, k->symbolic, &k->common);
-      k->stats->klu_pivoting++;
-      // singular: IDA may recover with another step size (another cj)
-      if (!k->numeric) flag = SUNLS_PACKAGE_FAIL_REC;
+    if (!keep_reduced) {
+      if (k->reduced.numeric) klu_l_free_numeric(&k->reduced.numeric, &k->common);
+      if (k->reduced.symbolic) klu_l_free_symbolic(&k->reduced.symbolic, &k->common);
+      el = Elimination{};  // the whole system for the rest of the run
+      k->use_whole = true;
+      if (!k->whole.numeric) flag = klu_factor(k, k->whole, n, ptr, idx, val);
     }
-    k->stats->klu_numeric++;
-    if (k->numeric) k->stats->lu_nnz = k->numeric->lnz + k->numeric->unz;
+    st.klu_symbolic = symbolic + 1, st.klu_numeric = numeric + 1, st.klu_pivoting = pivoting + 1;
+    const KluFactor& f = keep_reduced ? k->reduced : k->whole;
+    if (f.numeric) st.lu_nnz = f.numeric->lnz + f.numeric->unz;
+  } else if (k->use_whole) {
+    flag = klu_factor(k, k->whole, n, ptr, idx, val);
+  } else {
+    flag = klu_factor(k, k->reduced, m, el.rp.data(), el.ri.data(), el.rx.data());
   }
+  k->stats->eliminated_rows = k->use_whole ? 0 : static_cast<Index>(el.row.size());
   k->last_flag = flag;
   k->stats->wall_linear_setup += seconds_since(t0);
   return flag;
@@ -364,10 +576,26 @@ int klu_setup(SUNLinearSolver S, SUNMatrix A) {
 int klu_solve(SUNLinearSolver S, SUNMatrix A, N_Vector x, N_Vector b, realtype) {
   Klu* k = klu_of(S);
   const auto t0 = Clock::now();
-  N_VScale(1.0, b, x);
   const auto n = static_cast<SuiteSparse_long>(SUNSparseMatrix_Columns(A));
-  const int ok = k->numeric &&
-                 klu_l_solve(k->symbolic, k->numeric, n, 1, N_VGetArrayPointer(x), &k->common);
+  bool ok = false;
+  if (k->use_whole) {
+    N_VScale(1.0, b, x);
+    ok = k->whole.numeric && klu_l_solve(k->whole.symbolic, k->whole.numeric, n, 1,
+                                         N_VGetArrayPointer(x), &k->common);
+  } else if (k->reduced.numeric) {
+    Elimination& el = k->elim;
+    const double* bv = N_VGetArrayPointer(b);
+    for (size_t r = 0; r < el.keep.size(); ++r) el.rhs[r] = bv[el.keep[r]];
+    for (size_t e = 0; e < el.row.size(); ++e) el.b_row[e] = bv[el.row[e]];
+    for (size_t q = 0; q < el.nz_value.size(); ++q)
+      el.rhs[el.nz_row[q]] -= el.nz_value[q] * el.b_row[el.nz_e[q]];
+    const auto m = static_cast<SuiteSparse_long>(el.keep.size());
+    ok = klu_l_solve(k->reduced.symbolic, k->reduced.numeric, m, 1, el.rhs.data(), &k->common);
+    double* xv = N_VGetArrayPointer(x);
+    for (size_t r = 0; r < el.keep.size(); ++r) xv[el.keep[r]] = el.rhs[r];
+    for (size_t e = 0; e < el.row.size(); ++e)
+      xv[el.row[e]] = el.inv_a[e] * el.b_row[e] - el.ratio[e] * xv[el.partner[e]];
+  }
   k->stats->linear_solves++;
   k->stats->wall_linear_solve += seconds_since(t0);
   k->last_flag = ok ? SUNLS_SUCCESS : SUNLS_PACKAGE_FAIL_REC;
@@ -377,8 +605,10 @@ sunindextype klu_lastflag(SUNLinearSolver S) { return klu_of(S)->last_flag; }
 int klu_free(SUNLinearSolver S) {
   if (!S) return 0;
   if (Klu* k = klu_of(S)) {
-    if (k->numeric) klu_l_free_numeric(&k->numeric, &k->common);
-    if (k->symbolic) klu_l_free_symbolic(&k->symbolic, &k->common);
+    for (KluFactor* f : {&k->reduced, &k->whole}) {
+      if (f->numeric) klu_l_free_numeric(&f->numeric, &k->common);
+      if (f->symbolic) klu_l_free_symbolic(&f->symbolic, &k->common);
+    }
     delete k;
     S->content = nullptr;
   }
@@ -386,7 +616,8 @@ int klu_free(SUNLinearSolver S) {
   return 0;
 }
 
-SUNLinearSolver make_klu(SUNContext ctx, SolverStats* stats, const std::string& ordering) {
+SUNLinearSolver make_klu(SUNContext ctx, SolverStats* stats, const std::string& ordering,
+                         const std::string& elimination, const std::vector<double>& ids) {
   SUNLinearSolver S = SUNLinSolNewEmpty(ctx);
   if (!S) throw std::runtime_error("could not create the KLU linear solver");
   S->ops->gettype = klu_type;
@@ -400,6 +631,8 @@ SUNLinearSolver make_klu(SUNContext ctx, SolverStats* stats, const std::string& 
   klu_l_defaults(&k->common);
   k->stats = stats;
   k->ordering = ordering;
+  k->elimination = elimination == "off" ? 0 : elimination == "on" ? 1 : 2;
+  for (double v : ids) k->differential.push_back(v != 0.0);
   S->content = k;
   return S;
 }
@@ -438,6 +671,37 @@ double wrms(const std::vector<double>& v, const std::vector<double>& ref, double
 }
 
 }  // namespace
+
+KluSolveCheck klu_solve_once(Index n, const std::vector<Index>& colptr,
+                             const std::vector<Index>& rowidx, const std::vector<double>& values,
+                             const std::vector<double>& ids, const std::vector<double>& b,
+                             const std::string& elimination) {
+  SolverStats st;
+  SUNContext ctx = nullptr;
+  if (SUNContext_Create(nullptr, &ctx) != 0) throw std::runtime_error("SUNContext_Create failed");
+  SUNMatrix A = SUNSparseMatrix(n, n, static_cast<sunindextype>(values.size()), CSC_MAT, ctx);
+  for (Index c = 0; c <= n; ++c) SUNSparseMatrix_IndexPointers(A)[c] = colptr[c];
+  for (size_t k = 0; k < values.size(); ++k) {
+    SUNSparseMatrix_IndexValues(A)[k] = rowidx[k];
+    SUNSparseMatrix_Data(A)[k] = values[k];
+  }
+  N_Vector x = N_VNew_Serial(n, ctx), rhs = N_VNew_Serial(n, ctx);
+  std::copy(b.begin(), b.end(), N_VGetArrayPointer(rhs));
+  SUNLinearSolver ls = make_klu(ctx, &st, "auto", elimination, ids);
+  KluSolveCheck out;
+  out.ok = SUNLinSolSetup(ls, A) == 0 && SUNLinSolSolve(ls, A, x, rhs, 0.0) == 0;
+  out.x.assign(N_VGetArrayPointer(x), N_VGetArrayPointer(x) + n);
+  out.eliminated_rows = st.eliminated_rows;
+  out.eliminable_rows = klu_of(ls)->eliminable_rows;
+  out.factored_whole = klu_of(ls)->use_whole;
+  out.reduced_cost = klu_of(ls)->reduced_cost;
+  out.whole_cost = klu_of(ls)->whole_cost;
+  SUNLinSolFree(ls);
+  N_VDestroy(x), N_VDestroy(rhs);
+  SUNMatDestroy(A);
+  SUNContext_Free(&ctx);
+  return out;
+}
 
 std::string ida_flag_message(int flag) {
   switch (flag) {
@@ -491,6 +755,10 @@ void SolverOptions::validate() const {
     throw std::invalid_argument("solver.error_norm: must be 'max', 'block' or 'rms', got '" +
                                 error_norm + "'");
   if (error_norm_block < 1) throw std::invalid_argument("solver.error_norm_block: must be >= 1");
+  if (kinematic_elimination != "auto" && kinematic_elimination != "on" &&
+      kinematic_elimination != "off")
+    throw std::invalid_argument("solver.kinematic_elimination: must be 'auto', 'on' or 'off', got '" +
+                                kinematic_elimination + "'");
   if (klu_ordering != "auto" && klu_ordering != "amd" && klu_ordering != "colamd")
     throw std::invalid_argument("solver.klu_ordering: must be 'auto', 'amd' or 'colamd', got '" +
                                 klu_ordering + "'");
@@ -814,7 +1082,7 @@ Result Integrator::run(const ProgressFn& progress) {
     std::memcpy(N_VGetArrayPointer(s.id), ids.data(), sizeof(double) * n);
     s.A = SUNSparseMatrix(n, n, model_.pattern().nnz(), CSC_MAT, s.ctx);
     copy_pattern(model_.pattern(), s.A);
-    s.ls = make_klu(s.ctx, &st, opt_.klu_ordering);
+    s.ls = make_klu(s.ctx, &st, opt_.klu_ordering, opt_.kinematic_elimination, ids);
     check(SUNLinSolInitialize(s.ls), "KLU initialise");
   } catch (const std::exception& e) {
     return finish("failed", std::string("solver set-up: ") + e.what());

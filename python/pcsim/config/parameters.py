@@ -158,6 +158,20 @@ SOLVER = Section(
             "(COLAMD), 4 % of the rigid-flexible case's wall time; the busbar's banded "
             "matrix keeps AMD (the results bit for bit those of AMD). The solver statistics "
             "name the ordering used (klu_ordering).")),
+        Param("kinematic_elimination", str, "-", default="auto", choices=("auto", "on", "off"),
+              doc=(
+            "The kinematic rows y_i' - y_j = 0 (the busbar's and the oscillator's positions "
+            "against their velocities) eliminated from Newton's linear systems before KLU, "
+            "which then factors and solves the rest: for the busbar the effective-stiffness "
+            "form cj M + C + K / cj on the velocities, half the unknowns and under half the "
+            "factors' nonzeros. The same solutions to round-off "
+            "(tests/cpp/test_integrator.cpp). 'auto' (default): the run's first reducible "
+            "matrix is factored both ways and the cheaper solve kept (the factors' nonzeros, "
+            "the elimination's own work weighed at half); measured per solve, whole against "
+            "reduced: car on 1 km 162 against 139 us, the oscillator's busbar window 22.1 "
+            "against 19.1 us; on a 40 m car the whole system's COLAMD ordering is the "
+            "sparser (19 763 against 22 438 nonzeros) and is kept. 'on': always; 'off': "
+            "never. The solver statistics count the rows (eliminated_rows).")),
         Param("max_step", float, "s", default=0.0, ge=0.0, doc=(
             "Largest internal step; 0 = unlimited (IDA's default).")),
         Param("initial_step", float, "s", default=0.0, ge=0.0, doc=(

@@ -41,6 +41,15 @@ struct SolverOptions {
   // with fewer nonzeros in L + U is kept for the run (the cost of every solve). Measured:
   // the car's matrix 30 619 -> 26 057 with COLAMD; the busbar's banded one is AMD's.
   std::string klu_ordering = "auto";
+  // The kinematic rows y_i' - y_j = 0 (differential rows whose Jacobian pattern is {i, j}:
+  // the busbar's and the oscillator's positions against their velocities) eliminated from
+  // Newton's linear systems before KLU, which then factors and solves the rest: for the
+  // busbar the effective-stiffness form cj M + C + K / cj on the velocities. The same
+  // solutions to round-off (tests/cpp/test_integrator.cpp). "auto": the run's first
+  // reducible matrix is factored both ways and the cheaper solve kept (where the multibody
+  // system dominates, the whole system's ordering can be the sparser); "on": always
+  // eliminated (the whole system only where a pivot A_ii is 0); "off": never.
+  std::string kinematic_elimination = "auto";
   double max_step = 0;      // s, 0 = no limit
   double initial_step = 0;  // s, 0 = IDA's estimate
   long max_steps = 50000;   // internal steps allowed between two output times
@@ -89,6 +98,7 @@ struct SolverStats {
          wall_linear_solve = 0, wall_static = 0;
   Index n_unknowns = 0, jacobian_nnz = 0;
   Index lu_nnz = 0;  // nonzeros of KLU's L + U (last factorization): the cost of a solve
+  Index eliminated_rows = 0;  // kinematic rows eliminated before KLU (0: the whole system)
   std::string klu_ordering;  // the ordering used: "amd" or "colamd"
   // SolverOptions::step_report: steps whose largest weighted local error estimate lay in each
   // unknown group (most first), and steps taken at each order (index = order; 0 unused)
@@ -134,5 +144,21 @@ class Integrator {
 
 // Readable text for an IDA return code.
 std::string ida_flag_message(int flag);
+
+// One setup and solve of IDA's linear solver (KLU, SolverOptions::kinematic_elimination) on
+// the CSC matrix given, for tests against an independent solve.
+struct KluSolveCheck {
+  bool ok = false;
+  std::vector<double> x;
+  Index eliminated_rows = 0;     // in the solve made
+  Index eliminable_rows = 0;     // found in the pattern
+  bool factored_whole = false;   // KLU factored the whole matrix (nothing eliminated)
+  double reduced_cost = 0, whole_cost = 0;  // per solve (factor nonzeros and the
+                                            // elimination's work); 0: not factored
+};
+KluSolveCheck klu_solve_once(Index n, const std::vector<Index>& colptr,
+                             const std::vector<Index>& rowidx, const std::vector<double>& values,
+                             const std::vector<double>& ids, const std::vector<double>& b,
+                             const std::string& elimination);
 
 }  // namespace pcsim
