@@ -265,12 +265,6 @@ void error_cb(int code, const char* module, const char* function, char* msg, voi
                        ": " + (msg ? msg : "");
 }
 
-// KLU as IDA's linear solver: the symbolic analysis once per run, then numeric refactorization
-// with the pivot order kept. SUNDIALS' own KLU module re-runs the full numeric factorization
-// (new pivots, fresh memory) whenever KLU's cheap diagonal-ratio estimate of rcond falls below
-// uround^(2/3), which happens on every setup for these systems (kinematic rows of order 1 next
-// to stiffness rows of order 1e8) and made it the largest cost. Here the pivots are renewed
-// only when the refactorization's reciprocal pivot growth shows them to be unstable.
 // One matrix pattern's KLU analysis and factors.
 struct KluFactor {
   klu_l_symbolic* symbolic = nullptr;
