@@ -61,6 +61,7 @@ struct StepReport {
   std::vector<std::string> names;  // per group
   std::vector<long> count;         // per group
   std::vector<long> orders;        // per order
+  const std::vector<double>* ids = nullptr;  // the run's differential ids
   N_Vector ele = nullptr, ewt = nullptr;
   long counted = 0;  // IDA's steps since its last (re)start already counted
   StepReport() = default;
@@ -97,26 +98,37 @@ struct RunContext {
   StepReport* report = nullptr;    // SolverOptions::step_report
 };
 
+// The unknown with the largest weighted local error estimate |e_i| w_i of IDA's last step
+// among those in its error test (differential, ids != 0), and that value in `largest`; -1 if
+// IDA gives no estimates. `ele` and `ewt` are work vectors.
+Index largest_weighted_error(void* ida, N_Vector ele, N_Vector ewt, const std::vector<double>& ids,
+                             double* largest) {
+  *largest = -1;
+  if (IDAGetEstLocalErrors(ida, ele) != IDA_SUCCESS || IDAGetErrWeights(ida, ewt) != IDA_SUCCESS)
+    return -1;
+  const double *e = N_VGetArrayPointer(ele), *w = N_VGetArrayPointer(ewt);
+  Index worst = -1;
+  for (size_t i = 0; i < ids.size(); ++i)
+    if (ids[i] != 0.0 && std::abs(e[i]) * w[i] > *largest)
+      *largest = std::abs(e[i]) * w[i], worst = static_cast<Index>(i);
+  return worst;
+}
+
 // The step IDA completed last, unless counted already: against its order, and against the
-// group of the unknown with the largest |e_i| w_i of those in the error test, with the
-// weights that step was tested with (IDA's weight vector before it is refilled for the next).
+// group of its largest weighted local error estimate, with the weights that step was tested
+// with (IDA's weight vector before it is refilled for the next).
 void report_step(RunContext* ctx) {
   StepReport& r = *ctx->report;
   long nst = 0;
-  if (IDAGetNumSteps(ctx->ida, &nst) != IDA_SUCCESS || nst <= r.counted) return;
   int order = 0;
-  if (IDAGetLastOrder(ctx->ida, &order) != IDA_SUCCESS ||
-      IDAGetEstLocalErrors(ctx->ida, r.ele) != IDA_SUCCESS ||
-      IDAGetErrWeights(ctx->ida, r.ewt) != IDA_SUCCESS)
+  if (IDAGetNumSteps(ctx->ida, &nst) != IDA_SUCCESS || nst <= r.counted ||
+      IDAGetLastOrder(ctx->ida, &order) != IDA_SUCCESS)
     return;
-  const double *e = N_VGetArrayPointer(r.ele), *w = N_VGetArrayPointer(r.ewt);
-  int worst = -1;
-  double largest = -1;
-  for (size_t i = 0; i < r.group.size(); ++i)
-    if (r.group[i] >= 0 && std::abs(e[i]) * w[i] > largest)
-      largest = std::abs(e[i]) * w[i], worst = r.group[i];
+  double largest = 0;
+  const Index worst = largest_weighted_error(ctx->ida, r.ele, r.ewt, *r.ids, &largest);
+  if (worst < 0) return;
   const long steps = nst - r.counted;  // one, unless a step went by unseen
-  if (worst >= 0) r.count[worst] += steps;
+  r.count[r.group[worst]] += steps;
   if (order >= static_cast<int>(r.orders.size())) r.orders.resize(order + 1, 0);
   r.orders[order] += steps;
   r.counted = nst;
@@ -131,7 +143,7 @@ double multiplier_scale(double h) { return h > 0 ? std::min(1.0, h / kMultiplier
 // IDA's error weights 1 / (rtol |y_i| + atol_i) in one pass (its own takes four)
 int error_weights_cb(N_Vector y, N_Vector ewt, void* user) {
   auto* ctx = static_cast<RunContext*>(user);
-  if (ctx->report && ctx->ida) report_step(ctx);  // before ewt is refilled
+  if (ctx->report) report_step(ctx);  // before ewt is refilled
   const sunindextype n = N_VGetLength(y);
   const double* yv = N_VGetArrayPointer(y);
   double* w = N_VGetArrayPointer(ewt);
@@ -450,6 +462,10 @@ Klu* klu_of(SUNLinearSolver S) { return static_cast<Klu*>(S->content); }
 SUNLinearSolver_Type klu_type(SUNLinearSolver) { return SUNLINEARSOLVER_DIRECT; }
 SUNLinearSolver_ID klu_id(SUNLinearSolver) { return SUNLINEARSOLVER_CUSTOM; }
 int klu_init(SUNLinearSolver) { return SUNLS_SUCCESS; }
+void release(Klu* k, KluFactor& f) {
+  if (f.numeric) klu_l_free_numeric(&f.numeric, &k->common);
+  if (f.symbolic) klu_l_free_symbolic(&f.symbolic, &k->common);
+}
 // Factors one matrix: its analysis the first time, then refactorization with the pivots kept.
 int klu_factor(Klu* k, KluFactor& f, SuiteSparse_long n, SuiteSparse_long* ptr,
                SuiteSparse_long* idx, double* val) {
@@ -526,17 +542,13 @@ int klu_setup(SUNLinearSolver S, SUNMatrix A) {
     k->decided = true;
     bool keep_reduced = flag == SUNLS_SUCCESS;
     if (keep_reduced && k->elimination == 2) {  // "auto"
-      for (KluFactor* f : {&k->reduced, &k->whole}) {
-        if (f->numeric) klu_l_free_numeric(&f->numeric, &k->common);
-        if (f->symbolic) klu_l_free_symbolic(&f->symbolic, &k->common);
-      }
+      release(k, k->reduced), release(k, k->whole);
       el = Elimination{};
       const int whole_flag = klu_factor(k, k->whole, n, ptr, idx, val);
       k->whole_cost = solve_cost(k->whole, nullptr);
       keep_reduced = whole_flag != SUNLS_SUCCESS || k->reduced_cost <= k->whole_cost;
       if (keep_reduced) {
-        if (k->whole.numeric) klu_l_free_numeric(&k->whole.numeric, &k->common);
-        if (k->whole.symbolic) klu_l_free_symbolic(&k->whole.symbolic, &k->common);
+        release(k, k->whole);
         build_elimination(el, n, ptr, idx, k->differential);
         fill_reduced(el, ptr, val);
         const std::string ordering = k->ordering;
@@ -548,8 +560,7 @@ int klu_setup(SUNLinearSolver S, SUNMatrix A) {
       }
     }
     if (!keep_reduced) {
-      if (k->reduced.numeric) klu_l_free_numeric(&k->reduced.numeric, &k->common);
-      if (k->reduced.symbolic) klu_l_free_symbolic(&k->reduced.symbolic, &k->common);
+      release(k, k->reduced);
       el = Elimination{};  // the whole system for the rest of the run
       k->use_whole = true;
       if (!k->whole.numeric) flag = klu_factor(k, k->whole, n, ptr, idx, val);
@@ -599,10 +610,7 @@ sunindextype klu_lastflag(SUNLinearSolver S) { return klu_of(S)->last_flag; }
 int klu_free(SUNLinearSolver S) {
   if (!S) return 0;
   if (Klu* k = klu_of(S)) {
-    for (KluFactor* f : {&k->reduced, &k->whole}) {
-      if (f->numeric) klu_l_free_numeric(&f->numeric, &k->common);
-      if (f->symbolic) klu_l_free_symbolic(&f->symbolic, &k->common);
-    }
+    release(k, k->reduced), release(k, k->whole);
     delete k;
     S->content = nullptr;
   }
@@ -1128,6 +1136,7 @@ Result Integrator::run(const ProgressFn& progress) {
     if (opt_.step_report) {
       report.ele = N_VClone(s.y);
       report.ewt = N_VClone(s.y);
+      report.ids = &ids;
       report.group.assign(n, -1);
       std::map<std::string, int> index;
       for (auto& c : model_.components())
@@ -1281,17 +1290,10 @@ Result Integrator::run(const ProgressFn& progress) {
         if (!ctx.error.empty()) msg += "; " + ctx.error;
         {  // the unknown IDA's error test or corrector found hardest: where to look first
           N_Vector ele = N_VClone(s.y), ew = N_VClone(s.y);
-          if (IDAGetEstLocalErrors(s.ida, ele) == IDA_SUCCESS &&
-              IDAGetErrWeights(s.ida, ew) == IDA_SUCCESS) {
-            const double *e = N_VGetArrayPointer(ele), *w = N_VGetArrayPointer(ew);
-            Index worst = -1;  // of the unknowns in the error test (not the algebraic ones)
-            double largest = 0;
-            for (Index i = 0; i < model_.size(); ++i)
-              if (ids[i] != 0.0 && std::abs(e[i] * w[i]) > largest)
-                largest = std::abs(e[i] * w[i]), worst = i;
-            if (worst >= 0)
-              msg += "; largest local error estimate at " + describe_unknown(model_, worst);
-          }
+          double largest = 0;
+          const Index worst = largest_weighted_error(s.ida, ele, ew, ids, &largest);
+          if (worst >= 0 && largest > 0)
+            msg += "; largest local error estimate at " + describe_unknown(model_, worst);
           N_VDestroy(ele), N_VDestroy(ew);
         }
         if (!ctx.ida_message.empty()) msg += " [" + ctx.ida_message + "]";
