@@ -84,7 +84,8 @@ VARIANTS = {"default": {}, "rms": {"error_norm": "rms"},
             # the busbar's modal form (busbar.modal_cutoff_hz) with the static correction
             "modal-100": {"busbar.modal_cutoff_hz": 100.0},
             "modal-200": {"busbar.modal_cutoff_hz": 200.0},
-            "modal-200-o5": {"busbar.modal_cutoff_hz": 200.0, "max_order": 5}}
+            "modal-200-o5": {"busbar.modal_cutoff_hz": 200.0, "max_order": 5},
+            "modal-50": {"busbar.modal_cutoff_hz": 50.0}}
 
 
 def make_config(case: str, solver: dict):

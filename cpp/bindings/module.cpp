@@ -137,7 +137,8 @@ PYBIND11_MODULE(_core, m) {
       .def_readwrite("damping", &BusbarModes::damping)
       .def_readwrite("shapes", &BusbarModes::shapes)
       .def_readwrite("static_y", &BusbarModes::static_y)
-      .def_readwrite("flexibility", &BusbarModes::flexibility);
+      .def_readwrite("flexibility", &BusbarModes::flexibility)
+      .def_readwrite("quasi_static", &BusbarModes::quasi_static);
 
   py::class_<BusbarParams>(m, "BusbarParams")
       .def(py::init<>())
@@ -183,6 +184,10 @@ PYBIND11_MODULE(_core, m) {
            "value of a fixed nodal dof d: 0, or its bracket's position/slope")
       .def_property_readonly("origin", &Busbar::origin)
       .def_property_readonly("shifts", &Busbar::shifts)
+      .def("interior_static_end_stiffness", &Busbar::interior_static_end_stiffness,
+           py::arg("front"),
+           "2 x 2 stiffness (row-major, on the end node's v, theta) of a window's static end "
+           "at its full length: what the windowed modal form's modes are computed with")
       .def("deflection", [](const Busbar& b, double x, const Vec& y) {
         return b.deflection(x, y.data());
       });

@@ -78,6 +78,35 @@ def _modes_below(K, M, omega_c: float) -> tuple[np.ndarray, np.ndarray]:
         k = min(2 * k, n - 2)
 
 
+def _with_end_attachments(K, M, w2, Phi, beam):
+    """The modes of a window, plus the static response to a load at each free dof of its two
+    end nodes (K^-1 e), made M-orthogonal to the modes, M-orthonormalised and diagonalised by
+    a Rayleigh-Ritz step (modal truncation augmentation). Their Rayleigh quotients lie above
+    the cut-off (they are M-orthogonal to every mode below it), and the core keeps them
+    quasi-static (BusbarModes::quasi_static). Why: where the window reaches one of the line's
+    ends its static end is shorter or gone, and the core adds that change as Phi^T dS Phi; the
+    change's static response lies in this span and not in the modes' (without it the contact
+    force errs by up to 2 N of 50 near the line's start). Returns (omega^2, shapes, count)."""
+    dofs = [beam.y_index(2 * node + a) for node in (0, beam.n_nodes - 1) for a in (0, 1)]
+    dofs = [d for d in dofs if d >= 0]
+    if not dofs or Phi.shape[1] >= K.shape[0]:
+        return w2, Phi, 0
+    E = np.zeros((K.shape[0], len(dofs)))
+    E[dofs, np.arange(len(dofs))] = 1.0
+    A = spla.splu(K.tocsc()).solve(E)
+    size = np.sqrt(np.einsum("ij,ij->j", A, M @ A))
+    for _ in range(2):  # twice: Gram-Schmidt against the modes in the mass inner product
+        A -= Phi @ (Phi.T @ (M @ A))
+    s, U = scipy.linalg.eigh(A.T @ (M @ A))
+    keep = s > (1e-10 * size.max()) ** 2  # what the modes do not already span
+    if not np.any(keep):
+        return w2, Phi, 0
+    B = A @ (U[:, keep] / np.sqrt(s[keep]))
+    Kr = B.T @ (K @ B)
+    wr, Q = scipy.linalg.eigh(0.5 * (Kr + Kr.T))
+    return np.concatenate([w2, wr]), np.hstack([Phi, B @ Q]), int(keep.sum())
+
+
 def _build(params: _core.BusbarParams, cutoff_hz: float, correction: bool) -> dict:
     try:
         return _build_unchecked(params, cutoff_hz, correction)
@@ -96,6 +125,17 @@ def _build_unchecked(params: _core.BusbarParams, cutoff_hz: float, correction: b
             and np.all(np.isfinite(C.data)) and np.all(np.isfinite(f_s))):
         raise ValueError("busbar.modal_cutoff_hz: the busbar's matrices are not finite")
     nf = K.shape[0]
+    windowed = params.window.enabled
+    if windowed:  # the modes of the window inside the line: both static ends at full length
+        K = K.tolil()
+        for front, node in ((False, 0), (True, beam.n_nodes - 1)):
+            S = np.asarray(beam.interior_static_end_stiffness(front)).reshape(2, 2)
+            for a in range(2):
+                for b in range(2):
+                    fa, fb = beam.y_index(2 * node + a), beam.y_index(2 * node + b)
+                    if fa >= 0 and fb >= 0 and S[a, b] != 0:
+                        K[fa, fb] += S[a, b]
+        K = K.tocsc()
     omega_c = 2 * np.pi * cutoff_hz
     w2, Phi = _modes_below(K, M, omega_c)
     if len(w2) == 0:
@@ -111,12 +151,16 @@ def _build_unchecked(params: _core.BusbarParams, cutoff_hz: float, correction: b
     if not (np.all(np.isfinite(w2)) and np.all(w2 > 0) and np.all(np.isfinite(Phi))):
         raise ValueError("busbar.modal_cutoff_hz: the busbar's modes are not finite and "
                          "positive (check its EI, masses and supports)")
+    quasi_static = 0
+    if windowed:
+        w2, Phi, quasi_static = _with_end_attachments(K, M, w2, Phi, beam)
     # the busbar's damping (Rayleigh on the beam elements, support dampers) in modal
     # coordinates: not diagonal, the support springs are in K but not in C
     Cm = Phi.T @ (C @ Phi)
     Cm = 0.5 * (Cm + Cm.T)
     lu = spla.splu(K.tocsc())
-    y_s = lu.solve(f_s)
+    # in a window the core solves w_s itself at every position of the window
+    y_s = np.zeros(nf) if windowed else lu.solve(f_s)
     # residual flexibility on each element's 4 nodal dofs (fixed dofs: 0)
     nn = beam.n_nodes
     free = np.array([beam.y_index(d) for d in range(2 * nn)])  # offset 0: the free index
@@ -150,7 +194,7 @@ def _build_unchecked(params: _core.BusbarParams, cutoff_hz: float, correction: b
                          "or residual flexibility is not finite (check the busbar's EI, masses "
                          "and supports)")
     return {"omega": np.sqrt(w2), "damping": Cm, "shapes": Phi, "static_y": y_s,
-            "flexibility": G.reshape(ne, 16)}
+            "flexibility": G.reshape(ne, 16), "quasi_static": quasi_static}
 
 
 _CACHE: dict = {}  # modal data by the busbar's parameters, cut-off and correction
@@ -159,20 +203,19 @@ _CACHE: dict = {}  # modal data by the busbar's parameters, cut-off and correcti
 def _key(p: _core.BusbarParams) -> tuple:
     s = tuple((q.x, q.stiffness, q.damping, q.mass, q.rotational_stiffness, q.rigid)
               for q in p.supports)
-    b = p.brackets
-    return (tuple(p.node_x), p.EI, p.mass_per_length, p.rayleigh_alpha, p.rayleigh_beta,
+    b, w = p.brackets, p.window
+    return (w.enabled, w.static_end_length, tuple(p.node_x), p.EI, p.mass_per_length, p.rayleigh_alpha, p.rayleigh_beta,
             str(p.left_end), str(p.right_end), s, (b.x0, b.dx, tuple(b.y)))
 
 
 def modal_form(params: _core.BusbarParams, cutoff_hz: float,
                static_correction: bool = True) -> _core.BusbarModes:
-    """The BusbarModes of the FE busbar `params` (not windowed): its modes up to `cutoff_hz`
-    and, with `static_correction`, the residual flexibility of those left out. A run builds
-    the same busbar for every static solve of the preload calibration: computed once (cached
-    on the busbar's parameters)."""
-    if params.window.enabled:
-        raise ValueError("busbar.modal_cutoff_hz: the modal form cannot be windowed "
-                         "(busbar.window_spans)")
+    """The BusbarModes of the FE busbar `params`: its modes up to `cutoff_hz` and, with
+    `static_correction`, the residual flexibility of those left out. In a window
+    (`params.window`) the modes are the window's with both static ends at full length, the
+    window inside the line; the core keeps w_s and the layers (busbar.hpp, BusbarModes). A
+    run builds the same busbar for every static solve of the preload calibration: computed
+    once (cached on the busbar's parameters)."""
     key = (_key(params), float(cutoff_hz), bool(static_correction))
     if key not in _CACHE:
         if len(_CACHE) >= 8:
@@ -185,4 +228,5 @@ def modal_form(params: _core.BusbarParams, cutoff_hz: float,
     m.shapes = d["shapes"].ravel().tolist()
     m.static_y = d["static_y"].tolist()
     m.flexibility = d["flexibility"].ravel().tolist()
+    m.quasi_static = d["quasi_static"]
     return m

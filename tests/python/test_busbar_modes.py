@@ -139,7 +139,6 @@ def test_static_contact_force_of_the_car_pantograph_matches_the_fe_busbar():
 
 
 @pytest.mark.parametrize("extra, field", [
-    ({"busbar": {"window_spans": 2}}, "busbar.modal_cutoff_hz"),
     ({"contact": {"damping": 10.0}}, "busbar.modal_cutoff_hz"),
     ({"track_beam": {"model": "flexible"}, "load": {"kind": "vehicle"}}, "busbar.modal_cutoff_hz"),
     ({"busbar": {"modal_cutoff_hz": -1.0}}, "busbar.modal_cutoff_hz"),

@@ -6,8 +6,22 @@
 #include <stdexcept>
 
 #include <Eigen/Dense>
+#include <Eigen/SparseCholesky>
 
 namespace pcsim {
+
+namespace {
+// Consistent mass of a Hermite element (dofs v_i, theta_i, v_j, theta_j).
+void element_mass(double m, double l, double Me[4][4]) {
+  const double mm = m * l / 420.0, l2 = l * l;
+  const double v[4][4] = {{156 * mm, 22 * l * mm, 54 * mm, -13 * l * mm},
+                          {22 * l * mm, 4 * l2 * mm, 13 * l * mm, -3 * l2 * mm},
+                          {54 * mm, 13 * l * mm, 156 * mm, -22 * l * mm},
+                          {-13 * l * mm, -3 * l2 * mm, -22 * l * mm, 4 * l2 * mm}};
+  for (int i = 0; i < 4; ++i)
+    for (int j = 0; j < 4; ++j) Me[i][j] = v[i][j];
+}
+}  // namespace
 
 void hermite(double xi, double l, std::array<double, 4>& N, std::array<double, 4>& dN) {
   const double x2 = xi * xi, x3 = x2 * xi;
@@ -135,7 +149,6 @@ void Busbar::setup_modes() {
   const auto& m = p_.modes;
   if (m.empty()) return;
   const Index n = static_cast<Index>(m.omega.size()), nn = n_nodes();
-  if (p_.window.enabled) throw std::invalid_argument("busbar: the modal form cannot be windowed");
   if (m.damping.size() != static_cast<size_t>(n * n) ||
       m.shapes.size() != static_cast<size_t>(n_free_ * n) ||
       m.static_y.size() != static_cast<size_t>(n_free_) ||
@@ -152,6 +165,8 @@ void Busbar::setup_modes() {
   for (const auto* v : {&m.damping, &m.shapes, &m.static_y, &m.flexibility})
     for (double a : *v)
       if (!std::isfinite(a)) throw std::invalid_argument("busbar modes: values must be finite");
+  if (m.quasi_static < 0 || m.quasi_static > n)
+    throw std::invalid_argument("busbar modes: quasi_static must be in [0, " + std::to_string(n) + "]");
   n_modes_ = n;
   node_shapes_.assign(2 * nn * n, 0.0);
   node_static_.assign(2 * nn, 0.0);
@@ -162,6 +177,118 @@ void Busbar::setup_modes() {
     }
     node_static_[d] = m.static_y[free_[d]];
     for (Index i = 0; i < n; ++i) node_shapes_[d * n + i] = m.shapes[free_[d] * n + i];
+  }
+  if (!p_.window.enabled) return;
+  // the layers in modal coordinates, sum over their elements of Phi_e^T C_e Phi_e
+  mw_ = ModalWindow{};
+  mw_.sponge_back.assign(n * n, 0.0), mw_.sponge_front.assign(n * n, 0.0);
+  for (const auto& se : sponge_) {
+    auto& D = se.front ? mw_.sponge_front : mw_.sponge_back;
+    for (int a = 0; a < 4; ++a)
+      for (int b = 0; b < 4; ++b) {
+        const double c = se.C[a][b];
+        const double* pa = &node_shapes_[(2 * se.element + a) * n];
+        const double* pb = &node_shapes_[(2 * se.element + b) * n];
+        for (Index i = 0; i < n; ++i)
+          for (Index j = 0; j < n; ++j) D[i * n + j] += pa[i] * c * pb[j];
+      }
+  }
+  const auto& w = p_.window;
+  bool springs = w.static_end_length > 0;
+  for (const auto& sp : p_.supports) springs = springs && !sp.rigid;
+  if (springs) {
+    const Index full = std::max<Index>(1, std::llround(w.static_end_length / element_length(0)));
+    mw_.interior_front = condense(n_nodes() - 1, +1, full);
+    mw_.interior_back = condense(0, -1, full);
+  }
+  update_modal_window();
+}
+
+std::array<double, 4> Busbar::interior_static_end_stiffness(bool front) const {
+  std::array<double, 4> S{0, 0, 0, 0};
+  const auto& w = p_.window;
+  if (!w.enabled || !(w.static_end_length > 0)) return S;
+  for (const auto& sp : p_.supports)
+    if (sp.rigid) return S;
+  const Index full = std::max<Index>(1, std::llround(w.static_end_length / element_length(0)));
+  const StaticEnd se = front ? condense(n_nodes() - 1, +1, full) : condense(0, -1, full);
+  for (int a = 0; a < 2; ++a)
+    for (int b = 0; b < 2; ++b) S[2 * a + b] = se.S[a][b];
+  return S;
+}
+
+void Busbar::update_modal_window() {
+  const Index n = n_modes_, nn = n_nodes();
+  // w_s: the window's static rest on its brackets and static ends as they are now
+  std::vector<double> u(2 * nn, 0.0);
+  for (Index d = 0; d < 2 * nn; ++d)
+    if (free_[d] < 0) u[d] = fixed_value(d);
+  static_rest(0, u);
+  node_static_ = u;
+  // the layers on now
+  const bool back_on = origin_ > 0, front_on = shifts_ < p_.window.max_shifts;
+  mw_.damping.assign(n * n, 0.0);
+  mw_.damping_on = back_on || front_on;
+  for (Index k = 0; k < n * n; ++k)
+    mw_.damping[k] = (back_on ? mw_.sponge_back[k] : 0.0) + (front_on ? mw_.sponge_front[k] : 0.0);
+  // static ends shorter than the interior ones (the line's ends within reach), or none
+  mw_.stiffness.assign(n * n, 0.0);
+  mw_.stiffness_on = false;
+  const std::pair<const StaticEnd*, const StaticEnd*> ends[2] = {
+      {&front_end_, &mw_.interior_front}, {&back_end_, &mw_.interior_back}};
+  for (const auto& [now, interior] : ends) {
+    const Index node = interior->on ? interior->node : now->node;
+    double dS[2][2];
+    bool any = false;
+    for (int a = 0; a < 2; ++a)
+      for (int b = 0; b < 2; ++b) {
+        dS[a][b] = (now->on ? now->S[a][b] : 0.0) - (interior->on ? interior->S[a][b] : 0.0);
+        any = any || dS[a][b] != 0.0;
+      }
+    if (!any) continue;
+    mw_.stiffness_on = true;
+    for (int a = 0; a < 2; ++a)
+      for (int b = 0; b < 2; ++b) {
+        const double* pa = &node_shapes_[(2 * node + a) * n];
+        const double* pb = &node_shapes_[(2 * node + b) * n];
+        for (Index i = 0; i < n; ++i)
+          for (Index j = 0; j < n; ++j) mw_.stiffness[i * n + j] += pa[i] * dS[a][b] * pb[j];
+      }
+  }
+}
+
+void Busbar::modal_to_nodal(const double* eta, const double* base, std::vector<double>& u) const {
+  const Index n = n_modes_, nn = n_nodes();
+  u.assign(2 * nn, 0.0);
+  for (Index d = 0; d < 2 * nn; ++d) {
+    double v = base ? base[d] : 0.0;
+    if (free_[d] >= 0) {
+      const double* phi = &node_shapes_[d * n];
+      for (Index k = 0; k < n; ++k) v += phi[k] * eta[k];
+    }
+    u[d] = v;
+  }
+}
+
+void Busbar::nodal_to_modal(const std::vector<double>& x, double* eta) const {
+  const Index n = n_modes_, nn = n_nodes();
+  std::vector<double> mx(2 * nn, 0.0);  // M x on the free dofs
+  for (Index e = 0; e < n_elements(); ++e) {
+    double Me[4][4];
+    element_mass(p_.mass_per_length, element_length(e), Me);
+    for (int i = 0; i < 4; ++i)
+      for (int j = 0; j < 4; ++j)
+        if (free_[2 * e + j] >= 0) mx[2 * e + i] += Me[i][j] * x[2 * e + j];
+  }
+  for (size_t k = 0; k < p_.supports.size(); ++k) {
+    const Index d = 2 * support_node_[k];
+    if (free_[d] >= 0) mx[d] += p_.supports[k].mass * x[d];
+  }
+  for (Index k = 0; k < n; ++k) eta[k] = 0.0;
+  for (Index d = 0; d < 2 * nn; ++d) {
+    if (free_[d] < 0) continue;
+    const double* phi = &node_shapes_[d * n];
+    for (Index k = 0; k < n; ++k) eta[k] += phi[k] * mx[d];
   }
 }
 
@@ -261,18 +388,6 @@ void Busbar::element_stiffness(Index e, double Ke[4][4]) const {
     for (int j = 0; j < 4; ++j) Ke[i][j] = v[i][j];
 }
 
-namespace {
-// Consistent mass of a Hermite element (dofs v_i, theta_i, v_j, theta_j).
-void element_mass(double m, double l, double Me[4][4]) {
-  const double mm = m * l / 420.0, l2 = l * l;
-  const double v[4][4] = {{156 * mm, 22 * l * mm, 54 * mm, -13 * l * mm},
-                          {22 * l * mm, 4 * l2 * mm, 13 * l * mm, -3 * l2 * mm},
-                          {54 * mm, 13 * l * mm, 156 * mm, -22 * l * mm},
-                          {-13 * l * mm, -3 * l2 * mm, -22 * l * mm, 4 * l2 * mm}};
-  for (int i = 0; i < 4; ++i)
-    for (int j = 0; j < 4; ++j) Me[i][j] = v[i][j];
-}
-}  // namespace
 
 void Busbar::setup_sponges() {
   const auto& w = p_.window;
@@ -312,7 +427,20 @@ void Busbar::for_each_active_sponge(F&& f) const {
 }
 
 void Busbar::residual(double, const double* y, const double*, double* r) const {
-  if (modal()) return;  // the brackets' offsets are in w_s; no window, no layers
+  if (modal()) {  // the brackets' offsets and the static ends' loads are in w_s
+    if (!p_.window.enabled) return;
+    const Index n = n_modes_, o = offset();
+    const double *eta = y + o, *rate = y + o + n;
+    for (Index i = 0; i < n; ++i) {
+      double f = 0;
+      if (mw_.damping_on)
+        for (Index j = 0; j < n; ++j) f += mw_.damping[i * n + j] * rate[j];
+      if (mw_.stiffness_on)
+        for (Index j = 0; j < n; ++j) f += mw_.stiffness[i * n + j] * eta[j];
+      r[o + n + i] += f;
+    }
+    return;
+  }
   if (!p_.brackets.empty()) {  // the brackets' offsets: the support springs' other ends
     for (size_t s = 0; s < p_.supports.size(); ++s) {
       const Index node = support_node_[s];
@@ -342,6 +470,16 @@ void Busbar::residual(double, const double* y, const double*, double* r) const {
 }
 
 void Busbar::jacobian(double, const double*, const double*, double, JacobianSink& J) const {
+  if (modal()) {
+    if (!p_.window.enabled) return;
+    const Index n = n_modes_, o = offset();
+    for (Index i = 0; i < n; ++i)
+      for (Index j = 0; j < n; ++j) {
+        if (mw_.damping_on) J.add(o + n + i, o + n + j, mw_.damping[i * n + j]);
+        if (mw_.stiffness_on) J.add(o + n + i, o + j, mw_.stiffness[i * n + j]);
+      }
+    return;
+  }
   for (const StaticEnd* se : {&front_end_, &back_end_}) {
     if (!se->on) continue;
     const Index d = 2 * se->node;
@@ -356,13 +494,26 @@ void Busbar::jacobian(double, const double*, const double*, double, JacobianSink
   });
 }
 
+void Busbar::differential_ids(double* id) const {
+  Component::differential_ids(id);
+  if (modal())  // a quasi-static mode's rate: no inertia, algebraic
+    for (Index k = n_modes_ - p_.modes.quasi_static; k < n_modes_; ++k) id[n_modes_ + k] = 0.0;
+}
+
+void Busbar::pattern(PatternBuilder& p) const {
+  if (!modal() || !p_.window.enabled) return;  // the FE form's terms lie in its linear part
+  const Index n = n_modes_, o = offset();
+  for (Index i = 0; i < n; ++i)
+    for (Index j = 0; j < n; ++j) p.add(o + n + i, o + n + j), p.add(o + n + i, o + j);
+}
+
 void Busbar::linear_part(Triplets& a0, Triplets& a1) const {
   if (modal()) {  // eta' - eta_dot = 0;  eta_dot' + C_m eta_dot + omega^2 eta = 0 (+ loads)
     const Index n = n_modes_, o = offset();
     for (Index i = 0; i < n; ++i) {
       a1.add(o + i, o + i, 1.0);
       a0.add(o + i, o + n + i, -1.0);
-      a1.add(o + n + i, o + n + i, 1.0);
+      if (i < n - p_.modes.quasi_static) a1.add(o + n + i, o + n + i, 1.0);
       a0.add(o + n + i, o + i, p_.modes.omega[i] * p_.modes.omega[i]);
       for (Index j = 0; j < n; ++j)
         if (p_.modes.damping[i * n + j] != 0) a0.add(o + n + i, o + n + j, p_.modes.damping[i * n + j]);
@@ -543,6 +694,31 @@ void Busbar::apply_event(double, double* y, double* yp) {
   // entering at the front starts at rest (zero rates), its deflection set once the brackets
   // are at the new position.
   const Index nn = n_nodes(), s = shift_nodes_;
+  if (modal()) {
+    // the nodal state (deflection, rate, acceleration), re-indexed like the FE form's, then
+    // projected onto the modes about the new window's w_s
+    const Index n = n_modes_, o = offset();
+    std::vector<double> u, v, a;
+    modal_to_nodal(y + o, node_static_.data(), u);
+    modal_to_nodal(y + o + n, nullptr, v);
+    modal_to_nodal(yp + o + n, nullptr, a);
+    for (auto* x : {&u, &v, &a})
+      for (Index d = 0; d < 2 * nn; ++d) (*x)[d] = d + 2 * s < 2 * nn ? (*x)[d + 2 * s] : 0.0;
+    origin_ += p_.window.shift_length;
+    shifts_++;
+    update_brackets();
+    update_static_ends();
+    for (Index d = 0; d < 2 * nn; ++d)
+      if (free_[d] < 0) u[d] = fixed_value(d), v[d] = a[d] = 0.0;
+    static_rest(nn - s, u);
+    update_modal_window();
+    for (Index d = 0; d < 2 * nn; ++d) u[d] -= node_static_[d];
+    nodal_to_modal(u, y + o);
+    nodal_to_modal(v, y + o + n);
+    nodal_to_modal(a, yp + o + n);
+    for (Index k = 0; k < n; ++k) yp[o + k] = y[o + n + k];
+    return;
+  }
   for (double* v : {y, yp}) {
     std::vector<double> old(v + offset(), v + offset() + size());
     for (Index half = 0; half < 2; ++half)  // displacements, then velocities
@@ -571,15 +747,24 @@ void Busbar::enter_at_rest(double* y) const {
   // end, the joined node feels the same force from the busbar ahead as before the shift. Put
   // node by node on the brackets' line instead, it carries the line's short-wave roughness as
   // bending no force balances, and IDA fails after some shifts.
-  const Index nn = n_nodes(), first = nn - shift_nodes_;  // first entering node
+  const Index nn = n_nodes();
+  std::vector<double> u(2 * nn);
+  for (Index d = 0; d < 2 * nn; ++d) u[d] = free_[d] >= 0 ? y[y_index(d)] : fixed_value(d);
+  static_rest(nn - shift_nodes_, u);
+  for (Index d = 2 * (nn - shift_nodes_); d < 2 * nn; ++d)
+    if (free_[d] >= 0) y[y_index(d)] = u[d];
+}
+
+void Busbar::static_rest(Index first, std::vector<double>& u) const {
+  const Index nn = n_nodes();
   std::vector<Index> loc(2 * nn, -1);
   Index m = 0;
   for (Index d = 2 * first; d < 2 * nn; ++d)
     if (free_[d] >= 0) loc[d] = m++;
   if (m == 0) return;
-  Eigen::MatrixXd K = Eigen::MatrixXd::Zero(m, m);
+  std::vector<Eigen::Triplet<double>> K;
   Eigen::VectorXd f = Eigen::VectorXd::Zero(m);
-  for (Index e = first - 1; e < n_elements(); ++e) {
+  for (Index e = std::max<Index>(first - 1, 0); e < n_elements(); ++e) {
     double Ke[4][4];
     element_stiffness(e, Ke);
     for (int i = 0; i < 4; ++i) {
@@ -588,9 +773,9 @@ void Busbar::enter_at_rest(double* y) const {
       for (int j = 0; j < 4; ++j) {
         const Index dj = 2 * e + j;
         if (loc[dj] >= 0)
-          K(li, loc[dj]) += Ke[i][j];
+          K.emplace_back(li, loc[dj], Ke[i][j]);
         else  // the node joined, or a dof fixed at its bracket
-          f(li) -= Ke[i][j] * (free_[dj] >= 0 ? y[y_index(dj)] : fixed_value(dj));
+          f(li) -= Ke[i][j] * u[dj];
       }
     }
   }
@@ -598,29 +783,46 @@ void Busbar::enter_at_rest(double* y) const {
     const Index node = support_node_[k];
     const auto& sp = p_.supports[k];
     if (const Index l = loc[2 * node]; l >= 0)
-      K(l, l) += sp.stiffness, f(l) += sp.stiffness * bracket_y_[k];
+      K.emplace_back(l, l, sp.stiffness), f(l) += sp.stiffness * bracket_y_[k];
     if (const Index l = loc[2 * node + 1]; l >= 0)
-      K(l, l) += sp.rotational_stiffness, f(l) += sp.rotational_stiffness * bracket_slope_[k];
+      K.emplace_back(l, l, sp.rotational_stiffness), f(l) += sp.rotational_stiffness * bracket_slope_[k];
   }
-  if (front_end_.on)  // the busbar ahead of the new front, at rest
+  for (const StaticEnd* se : {&front_end_, &back_end_}) {  // the busbar beyond, at rest
+    if (!se->on || se->node < first) continue;
     for (int a = 0; a < 2; ++a) {
-      const Index la = loc[2 * front_end_.node + a];
+      const Index la = loc[2 * se->node + a];
       if (la < 0) continue;
-      f(la) += front_end_.g[a];
+      f(la) += se->g[a];
       for (int b = 0; b < 2; ++b) {
-        const Index db = 2 * front_end_.node + b;
+        const Index db = 2 * se->node + b;
         if (loc[db] >= 0)
-          K(la, loc[db]) += front_end_.S[a][b];
-        else  // a pinned front end: v at its bracket
-          f(la) -= front_end_.S[a][b] * fixed_value(db);
+          K.emplace_back(la, loc[db], se->S[a][b]);
+        else  // a pinned end: v at its bracket
+          f(la) -= se->S[a][b] * u[db];
       }
     }
-  const Eigen::LDLT<Eigen::MatrixXd> ldlt(K);
-  const Eigen::VectorXd u = ldlt.solve(f);
-  if (ldlt.info() != Eigen::Success || !u.allFinite())
-    throw std::runtime_error("busbar window: no static deflection for the entering busbar");
+  }
+  Eigen::VectorXd x;
+  bool ok;
+  if (m <= 256) {  // the entering spans: small and dense
+    Eigen::MatrixXd A = Eigen::MatrixXd::Zero(m, m);
+    for (const auto& t : K) A(t.row(), t.col()) += t.value();
+    const Eigen::LDLT<Eigen::MatrixXd> ldlt(A);
+    x = ldlt.solve(f);
+    ok = ldlt.info() == Eigen::Success;
+  } else {  // the whole window: banded
+    Eigen::SparseMatrix<double> A(m, m);
+    A.setFromTriplets(K.begin(), K.end());
+    const Eigen::SimplicialLDLT<Eigen::SparseMatrix<double>> ldlt(A);
+    ok = ldlt.info() == Eigen::Success;
+    if (ok) x = ldlt.solve(f), ok = ldlt.info() == Eigen::Success;
+  }
+  if (!ok || !x.allFinite())
+    throw std::runtime_error(first > 0
+                                 ? "busbar window: no static deflection for the entering busbar"
+                                 : "busbar window: no static deflection of the window");
   for (Index d = 2 * first; d < 2 * nn; ++d)
-    if (loc[d] >= 0) y[y_index(d)] = u(loc[d]);
+    if (loc[d] >= 0) u[d] = x(loc[d]);
 }
 
 }  // namespace pcsim

@@ -281,14 +281,10 @@ def _check_window(v: Values) -> Errors:
 
 
 def _check_modal(v: Values) -> Errors:
-    """The modal form (busbar.modal_cutoff_hz > 0) is the whole busbar, on rigid track-beam
-    brackets, under an undamped penalty contact."""
+    """The modal form (busbar.modal_cutoff_hz > 0), whole or in a window, is on rigid
+    track-beam brackets, under an undamped penalty contact."""
     if v["busbar.modal_cutoff_hz"] == 0:
         return
-    w = v["busbar.window_spans"]
-    if 0 < w < v["busbar.n_spans"]:
-        yield ("busbar.modal_cutoff_hz", "the modal form cannot be a travelling window "
-                                         "(busbar.window_spans); set one of them to 0")
     if v["contact.damping"] > 0:
         yield ("busbar.modal_cutoff_hz", "the modal form's static correction needs "
                                          "contact.damping = 0")
@@ -391,10 +387,14 @@ BUSBAR = Section(
             "flexibility of the modes left out, so the static deflection under the load is "
             "the FE model's at any cut-off). The modes above it then answer the contact "
             "quasi-statically instead of vibrating, and the integrator need not follow "
-            "them. Not with a window, contact damping or flexible girders. Measured against "
+            "them. Not with contact damping or flexible girders. Measured against "
             "the FE form (tests/python/test_busbar_modes.py, oscillator on 3 spans): "
             "contact-force mean, SD, max, min within 0.067 / 0.0049 / 0.0010 % at 30 / 100 "
-            "/ 200 Hz; speed and accuracy on the study's car: README, Performance.")),
+            "/ 200 Hz; speed and accuracy on the study's car: README, Performance. With a "
+            "window (window_spans): the window's modes with its static ends, plus the "
+            "static response to loads at its end nodes, kept quasi-static; within 0.0035 N "
+            "of the FE window at 100 Hz (tests/python/test_busbar_modal_window.py); the "
+            "oscillator's 1 km crossing 5-6x faster (README, Performance).")),
         Param("window_spans", int, "-", default=0, ge=0, doc=(
             "Length, in spans, of a window of busbar that travels with the load; only "
             "the window is integrated, so the cost per second no longer grows with the "

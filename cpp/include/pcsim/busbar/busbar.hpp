@@ -70,6 +70,12 @@ struct BracketLine {
 // response of every mode left out to the contact's own force F (static correction, the
 // mode-acceleration method), so that the static deflection under the load is the FE model's
 // whatever the cut-off. Unknowns [eta, eta'].
+// In a window (BusbarWindow) the modes are those of the window with both static ends at
+// their full length (the window inside the line); the core then keeps w_s itself (the
+// window's static rest on its brackets, solved at every shift: `static_y` is ignored), adds
+// the absorbing layers as Phi^T C_layer Phi while they are on and the static ends' stiffness
+// changes near the line's ends as Phi^T dS Phi, and projects the shifted nodal state onto the
+// modes (eta = Phi^T M (w - w_s)).
 struct BusbarModes {
   std::vector<double> omega;     // rad/s, per mode
   std::vector<double> damping;   // 1/s, n_modes x n_modes row-major: Phi^T C Phi
@@ -77,6 +83,11 @@ struct BusbarModes {
   std::vector<double> static_y;  // n_free, m / rad: w_s on the free dofs
   std::vector<double> flexibility;  // n_elements x 16, m/N: residual flexibility of each
                                     // element's 4 nodal dofs (fixed dofs: 0)
+  // The last `quasi_static` modes are above the cut-off (a window's end attachments): kept
+  // without their modal inertia, C_m eta' + omega^2 eta = loads, so they answer quasi-
+  // statically (relaxing at omega^2 / c, far above the band) instead of vibrating; their
+  // rates are then algebraic unknowns.
+  Index quasi_static = 0;
   bool empty() const { return omega.empty(); }
 };
 
@@ -113,6 +124,7 @@ class Busbar : public Component {
  public:
   Busbar(std::string name, BusbarParams p);
 
+  void differential_ids(double* id) const override;
   void unknown_kinds(int* kind) const override {
     for (Index i = 0; i < size(); ++i) kind[i] = i < size() / 2 ? 0 : 1;
   }
@@ -125,6 +137,7 @@ class Busbar : public Component {
   // Every unknown pair (iy, iv) a surface point may name, for a fixed Jacobian pattern.
   void surface_unknowns(std::vector<Index>& iy, std::vector<Index>& iv) const;
   void linear_part(Triplets& a0, Triplets& a1) const override;
+  void pattern(PatternBuilder& p) const override;
   // The window's absorbing layers (not constant: each switches on/off at the shifts).
   void residual(double t, const double* y, const double* yp, double* r) const override;
   void jacobian(double t, const double* y, const double* yp, double cj,
@@ -163,6 +176,10 @@ class Busbar : public Component {
   double element_length(Index e) const { return p_.node_x[e + 1] - p_.node_x[e]; }
   // Lateral deflection and slope at x from the state.
   double deflection(double x, const double* y) const;
+  // The 2 x 2 stiffness (row-major, on v, theta of the end node) of a window's static end
+  // at its full length, the window inside the line (zeros without static ends): what the
+  // windowed modal form's modes are computed with.
+  std::array<double, 4> interior_static_end_stiffness(bool front) const;
 
  private:
   BusbarParams p_;
@@ -177,6 +194,11 @@ class Busbar : public Component {
   std::vector<double> fixed_value_;  // per nodal dof (empty without brackets)
   std::vector<double> fixed_load_;   // per free velocity row: -K_ij fixed_value_j
   void update_brackets();
+  // The static rest of the free dofs of nodes >= first given u at the others (u: every
+  // nodal dof's displacement, fixed ones at their values), on the supports' springs to their
+  // brackets and the static ends: the busbar entering a window, or (first = 0) the whole
+  // window's w_s.
+  void static_rest(Index first, std::vector<double>& u) const;
   void enter_at_rest(double* y) const;
   // The busbar beyond a window end at rest, condensed onto the end node: its force on that
   // node is S u - g (u = the node's v, theta; residual sign). `on` false: a free end.
@@ -191,6 +213,20 @@ class Busbar : public Component {
   void update_static_ends();
   StaticEnd condense(Index node, int dir, Index n_elements) const;
   void setup_modes();
+  // Windowed modal form: the layers' and static ends' modal matrices for the window's
+  // position, and w_s there.
+  struct ModalWindow {
+    std::vector<double> sponge_back, sponge_front;  // n x n: Phi^T C_layer Phi
+    StaticEnd interior_front, interior_back;        // what the modes were computed with
+    std::vector<double> damping;                    // n x n: the layers on now
+    std::vector<double> stiffness;                  // n x n: Phi^T (S - S_interior) Phi
+    bool damping_on = false, stiffness_on = false;
+  } mw_;
+  void update_modal_window();
+  // nodal dofs from modal coordinates (free dofs; fixed ones 0) + base
+  void modal_to_nodal(const double* eta, const double* base, std::vector<double>& u) const;
+  // eta = Phi^T M x over the free dofs (x: nodal, fixed dofs ignored)
+  void nodal_to_modal(const std::vector<double>& x, double* eta) const;
   void element_stiffness(Index e, double Ke[4][4]) const;
   double origin_ = 0;  // window position on the line
   long shifts_ = 0;
