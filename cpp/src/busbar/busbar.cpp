@@ -193,27 +193,26 @@ void Busbar::setup_modes() {
           for (Index j = 0; j < n; ++j) D[i * n + j] += pa[i] * c * pb[j];
       }
   }
-  const auto& w = p_.window;
-  bool springs = w.static_end_length > 0;
-  for (const auto& sp : p_.supports) springs = springs && !sp.rigid;
-  if (springs) {
-    const Index full = std::max<Index>(1, std::llround(w.static_end_length / element_length(0)));
-    mw_.interior_front = condense(n_nodes() - 1, +1, full);
-    mw_.interior_back = condense(0, -1, full);
-  }
+  mw_.interior_front = interior_static_end(true);
+  mw_.interior_back = interior_static_end(false);
   update_modal_window();
 }
 
-std::array<double, 4> Busbar::interior_static_end_stiffness(bool front) const {
-  std::array<double, 4> S{0, 0, 0, 0};
+Busbar::StaticEnd Busbar::interior_static_end(bool front) const {
   const auto& w = p_.window;
-  if (!w.enabled || !(w.static_end_length > 0)) return S;
+  if (!w.enabled || !(w.static_end_length > 0)) return StaticEnd{};
   for (const auto& sp : p_.supports)
-    if (sp.rigid) return S;
+    if (sp.rigid) return StaticEnd{};  // as update_static_ends: springs only
   const Index full = std::max<Index>(1, std::llround(w.static_end_length / element_length(0)));
-  const StaticEnd se = front ? condense(n_nodes() - 1, +1, full) : condense(0, -1, full);
-  for (int a = 0; a < 2; ++a)
-    for (int b = 0; b < 2; ++b) S[2 * a + b] = se.S[a][b];
+  return front ? condense(n_nodes() - 1, +1, full) : condense(0, -1, full);
+}
+
+std::array<double, 4> Busbar::interior_static_end_stiffness(bool front) const {
+  const StaticEnd se = interior_static_end(front);
+  std::array<double, 4> S{0, 0, 0, 0};
+  if (se.on)
+    for (int a = 0; a < 2; ++a)
+      for (int b = 0; b < 2; ++b) S[2 * a + b] = se.S[a][b];
   return S;
 }
 

@@ -223,6 +223,7 @@ class Busbar : public Component {
     bool damping_on = false, stiffness_on = false;
   } mw_;
   void update_modal_window();
+  StaticEnd interior_static_end(bool front) const;  // full length, the window inside the line
   // nodal dofs from modal coordinates (free dofs; fixed ones 0) + base
   void modal_to_nodal(const double* eta, const double* base, std::vector<double>& u) const;
   // eta = Phi^T M x over the free dofs (x: nodal, fixed dofs ignored)
