@@ -85,7 +85,17 @@ VARIANTS = {"default": {}, "rms": {"error_norm": "rms"},
             "modal-100": {"busbar.modal_cutoff_hz": 100.0},
             "modal-200": {"busbar.modal_cutoff_hz": 200.0},
             "modal-200-o5": {"busbar.modal_cutoff_hz": 200.0, "max_order": 5},
-            "modal-50": {"busbar.modal_cutoff_hz": 50.0}}
+            "modal-50": {"busbar.modal_cutoff_hz": 50.0},
+            # the whole-line cases in the 14-span window (an unbounded line, whose error
+            # against the whole finite line's reference is then part of the error printed),
+            # FE or modal (modes below 100 Hz)
+            "window-14": {"busbar.window_spans": 14},
+            "window-14-modal-100": {"busbar.window_spans": 14, "busbar.modal_cutoff_hz": 100.0},
+            "window-30-modal-100": {"busbar.window_spans": 30, "busbar.modal_cutoff_hz": 100.0},
+            "window-30-modal-50": {"busbar.window_spans": 30, "busbar.modal_cutoff_hz": 50.0},
+            "window-30": {"busbar.window_spans": 30},
+            "window-20-modal-100": {"busbar.window_spans": 20, "busbar.modal_cutoff_hz": 100.0},
+            "window-24-modal-100": {"busbar.window_spans": 24, "busbar.modal_cutoff_hz": 100.0}}
 
 
 def make_config(case: str, solver: dict):

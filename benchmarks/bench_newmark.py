@@ -32,6 +32,7 @@ for _v in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
 
 import argparse
 import json
+import math
 import sys
 import time
 from pathlib import Path
@@ -187,7 +188,7 @@ def main() -> int:
         results.append(p)
         print(acc.line(f"pcsim ({a.variant})", p, ref))
         p_worst = max(abs(e) for e in acc.errors(p, ref).values()) if p.get("force") else None
-        matched = None
+        matched = nearest = None
         for h_ms in STEPS_MS:
             r = run_newmark(case, h_ms * 1e-3, a.timeout)
             r["code"] = "newmark"
@@ -202,13 +203,22 @@ def main() -> int:
                   f"{acc.fmt_err(e)}   worst {100 * worst:.3f} %")
             if matched is None and p_worst is not None and worst <= p_worst:
                 matched = r
+            if p_worst and worst > 0:
+                gap = abs(math.log(worst / p_worst))
+                if nearest is None or gap < nearest[0]:
+                    nearest = (gap, r, worst)
         if p.get("status") == "ok":
             if matched:
                 print(f"  at matched accuracy (Newmark's largest h as accurate as pcsim's "
-                      f"defaults, h {matched['h'] * 1e3:g} ms): pcsim is "
+                      f"run, h {matched['h'] * 1e3:g} ms): pcsim is "
                       f"{matched['wall'] / p['wall']:.2f}x faster (wall of the whole run each)")
             else:
-                print("  no Newmark step tried was as accurate as pcsim's defaults")
+                print("  no Newmark step tried was as accurate as pcsim's run")
+            if nearest:  # the rule above jumps where pcsim's error crosses one of Newmark's
+                _, r, worst = nearest
+                print(f"  nearest in accuracy (h {r['h'] * 1e3:g} ms, worst {100 * worst:.3f} % "
+                      f"against pcsim's {100 * p_worst:.3f} %): pcsim is "
+                      f"{r['wall'] / p['wall']:.2f}x faster")
     if a.json:
         Path(a.json).write_text(json.dumps(results, indent=1))
     return 0

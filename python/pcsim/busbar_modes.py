@@ -31,8 +31,11 @@ from . import _core
 
 __all__ = ["modal_form", "fe_matrices"]
 
-# Dense eigensolver up to this many free dofs (the study's 120 m busbar has 482); above it,
-# shift-invert Lanczos (scipy eigsh) in growing blocks until the cut-off is passed.
+# Dense eigensolver up to this many free dofs (the study's 120 m busbar has 482), or up to
+# _DENSE_MAX where the modes wanted are a large share of them; otherwise shift-invert Lanczos
+# (scipy eigsh), its block grown until the cut-off is passed. Measured on a 30-span window
+# (2 402 dofs, 180 modes below 100 Hz): dense 1.87 s, eigsh with k = 190 0.21 s.
+_LANCZOS_FROM = 800
 _DENSE_MAX = 3000
 
 
@@ -56,14 +59,31 @@ def fe_matrices(params: _core.BusbarParams):
 MAX_MODES = 4000
 
 
+def _count_below(K, M, limit: float) -> int:
+    """The number of eigenvalues of (K, M) below `limit` by Sylvester's law of inertia: the
+    negative pivots of K - limit M, factored in the dofs' own (banded) order with diagonal
+    pivots. Only the first block size of the Lanczos search rests on it: the search itself
+    still checks that it passed the cut-off."""
+    try:
+        lu = spla.splu((K - limit * M).tocsc(), permc_spec="NATURAL", diag_pivot_thresh=0.0,
+                       options={"SymmetricMode": True})
+    except RuntimeError:  # singular: the limit is an eigenvalue
+        return 64
+    return int(np.count_nonzero(lu.U.diagonal() < 0))
+
+
 def _modes_below(K, M, omega_c: float) -> tuple[np.ndarray, np.ndarray]:
     n = K.shape[0]
     limit = omega_c**2 if omega_c < 1e150 else np.inf  # a cut-off above every mode: all
-    if n <= _DENSE_MAX:
+
+    def dense():
         if limit == np.inf:
             return scipy.linalg.eigh(K.toarray(), M.toarray())
         return scipy.linalg.eigh(K.toarray(), M.toarray(), subset_by_value=(-np.inf, limit))
-    k = min(64, n - 2)
+
+    if n <= _LANCZOS_FROM or (limit == np.inf and n <= _DENSE_MAX):
+        return dense()
+    k = min(max(_count_below(K, M, limit) + 4, 16), n - 2) if limit < np.inf else min(64, n - 2)
     while True:
         w2, V = spla.eigsh(K, k=k, M=M, sigma=0.0, which="LM")
         order = np.argsort(w2)
@@ -75,7 +95,13 @@ def _modes_below(K, M, omega_c: float) -> tuple[np.ndarray, np.ndarray]:
             raise ValueError(f"more than {MAX_MODES} modes below the cut-off; the modal form "
                              f"is meant for far fewer than the FE dofs ({n}): lower it, or "
                              f"use the FE form (0)")
-        k = min(2 * k, n - 2)
+        # the count below the cut-off as if omega grew with the mode number (bending's
+        # grows faster, so this overshoots), between 2 and 4 times the block
+        grow = 1.1 * np.sqrt(limit / max(w2[-1], 1e-300))
+        k = int(min(max(2.0, grow), 4.0) * k) + 8
+        if 2 * k > n and n <= _DENSE_MAX:
+            return dense()  # most of them: cheaper at once
+        k = min(k, n - 2)
 
 
 def _with_end_attachments(K, M, w2, Phi, beam):
