@@ -191,3 +191,32 @@ def test_extreme_cutoffs_keep_every_mode_or_name_the_field():
     with pytest.raises(ConfigError) as info:
         pcsim.simulate(bad)
     assert info.value.errors[0][0] == "busbar.modal_cutoff_hz"
+
+
+@pytest.mark.independent
+def test_lanczos_modes_of_a_long_window_are_lapacks():
+    """Above 800 dofs the modes come from shift-invert Lanczos, its block sized by the
+    inertia count of K - omega_c^2 M. On a 12-span window (960 elements, 1 922 dofs; its
+    static ends in K) both must agree with LAPACK's dense generalized eigensolver: the same
+    count below 30 and 100 Hz, the same subspace, and the eigenvalues within 1e-6 (measured
+    1.6e-7: the dense solver's own round-off on the lowest modes, whose relative residuals
+    |K v - lambda M v| / |K v| are 2.2e-7 against Lanczos' 3e-9, checked below 1e-8)."""
+    import scipy.linalg
+    cfg = load_config_dict({"busbar": {"n_spans": 40, "window_spans": 12,
+                                       "elements_per_span": 80},
+                            "load": {"speed_kmh": 80.0}})
+    p = _busbar_params(_values(cfg)["busbar"], {"x0": 0.5, "speed": 80 / 3.6})
+    K, M, _, _, beam = busbar_modes.fe_matrices(p)
+    assert K.shape[0] > busbar_modes._LANCZOS_FROM
+    Kd, Md = K.toarray(), M.toarray()
+    for cutoff in (30.0, 100.0):
+        limit = (2 * np.pi * cutoff) ** 2
+        wd, Vd = scipy.linalg.eigh(Kd, Md, subset_by_value=(-np.inf, limit))
+        assert busbar_modes._count_below(K, M, limit) == len(wd)
+        w2, V = busbar_modes._modes_below(K, M, 2 * np.pi * cutoff)
+        assert len(w2) == len(wd) > 10
+        assert np.abs(w2 / wd - 1).max() < 1e-6
+        s = np.linalg.svd(Vd.T @ (M @ V), compute_uv=False)
+        assert np.abs(s - 1).max() < 1e-8
+        R = K @ V - (M @ V) * w2
+        assert (np.linalg.norm(R, axis=0) / np.linalg.norm(K @ V, axis=0)).max() < 1e-8
