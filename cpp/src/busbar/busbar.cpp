@@ -21,6 +21,12 @@ void element_mass(double m, double l, double Me[4][4]) {
   for (int i = 0; i < 4; ++i)
     for (int j = 0; j < 4; ++j) Me[i][j] = v[i][j];
 }
+
+// D += c pa pb^T (n x n, row-major): a nodal coupling c between two dofs in modal coordinates
+void add_outer(std::vector<double>& D, const double* pa, const double* pb, double c, Index n) {
+  for (Index i = 0; i < n; ++i)
+    for (Index j = 0; j < n; ++j) D[i * n + j] += pa[i] * c * pb[j];
+}
 }  // namespace
 
 void hermite(double xi, double l, std::array<double, 4>& N, std::array<double, 4>& dN) {
@@ -185,13 +191,9 @@ void Busbar::setup_modes() {
   for (const auto& se : sponge_) {
     auto& D = se.front ? mw_.sponge_front : mw_.sponge_back;
     for (int a = 0; a < 4; ++a)
-      for (int b = 0; b < 4; ++b) {
-        const double c = se.C[a][b];
-        const double* pa = &node_shapes_[(2 * se.element + a) * n];
-        const double* pb = &node_shapes_[(2 * se.element + b) * n];
-        for (Index i = 0; i < n; ++i)
-          for (Index j = 0; j < n; ++j) D[i * n + j] += pa[i] * c * pb[j];
-      }
+      for (int b = 0; b < 4; ++b)
+        add_outer(D, &node_shapes_[(2 * se.element + a) * n],
+                  &node_shapes_[(2 * se.element + b) * n], se.C[a][b], n);
   }
   mw_.interior_front = interior_static_end(true);
   mw_.interior_back = interior_static_end(false);
@@ -247,12 +249,9 @@ void Busbar::update_modal_window() {
     if (!any) continue;
     mw_.stiffness_on = true;
     for (int a = 0; a < 2; ++a)
-      for (int b = 0; b < 2; ++b) {
-        const double* pa = &node_shapes_[(2 * node + a) * n];
-        const double* pb = &node_shapes_[(2 * node + b) * n];
-        for (Index i = 0; i < n; ++i)
-          for (Index j = 0; j < n; ++j) mw_.stiffness[i * n + j] += pa[i] * dS[a][b] * pb[j];
-      }
+      for (int b = 0; b < 2; ++b)
+        add_outer(mw_.stiffness, &node_shapes_[(2 * node + a) * n],
+                  &node_shapes_[(2 * node + b) * n], dS[a][b], n);
   }
 }
 
@@ -386,7 +385,6 @@ void Busbar::element_stiffness(Index e, double Ke[4][4]) const {
   for (int i = 0; i < 4; ++i)
     for (int j = 0; j < 4; ++j) Ke[i][j] = v[i][j];
 }
-
 
 void Busbar::setup_sponges() {
   const auto& w = p_.window;
