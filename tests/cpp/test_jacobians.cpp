@@ -58,8 +58,11 @@ struct Built {
 
 // window > 0: the busbar is a window starting `window` m down the line, with absorbing
 // layers of one span at both ends, both active (the window is away from the line's ends).
+// modal: the window's modal form on made-up modes (only the Jacobian's consistency with the
+// residual is checked), with static ends of 2 spans, so the one behind, cut by the line's
+// start, differs from the modes' and adds its Phi^T dS Phi; the last mode quasi-static.
 static void build(Built& b, double speed, BeamEnd left, BeamEnd right, bool rigid,
-                  double window = 0) {
+                  double window = 0, bool modal = false) {
   BusbarParams p;
   const int spans = 3, per = 3;
   const double span = 1.2;
@@ -91,6 +94,22 @@ static void build(Built& b, double speed, BeamEnd left, BeamEnd right, bool rigi
     p.window.sponge_back = p.window.sponge_front = span;
     p.window.sponge_damping = 200;
   }
+  if (modal) {
+    p.window.static_end_length = 2 * span;
+    p.window.line_length = 100.0;
+    const Index n = 5, nf = 2 * static_cast<Index>(p.node_x.size());  // free ends, no pins
+    std::mt19937 rng(7);
+    std::uniform_real_distribution<double> U(-1, 1);
+    for (Index i = 0; i < n; ++i) p.modes.omega.push_back(2 * M_PI * (20.0 + 30.0 * i));
+    p.modes.damping.assign(n * n, 0.0);
+    for (Index i = 0; i < n; ++i)
+      for (Index j = 0; j <= i; ++j)
+        p.modes.damping[i * n + j] = p.modes.damping[j * n + i] = (i == j ? 3.0 : 0.5 * U(rng));
+    for (Index k = 0; k < nf * n; ++k) p.modes.shapes.push_back(0.2 * U(rng));
+    p.modes.static_y.assign(nf, 0.0);
+    p.modes.flexibility.assign(16 * (p.node_x.size() - 1), 0.0);
+    p.modes.quasi_static = 1;
+  }
   b.beam = &b.model.add<Busbar>("busbar", p);
   OscillatorParams o;
   o.masses = {6.0, 4.5};
@@ -101,7 +120,7 @@ static void build(Built& b, double speed, BeamEnd left, BeamEnd right, bool rigi
   b.osc = &b.model.add<Oscillator>("head", o);
   ContactParams c;
   c.stiffness = 5e4;
-  c.damping = 20;
+  c.damping = modal ? 0.0 : 20.0;  // the modal form's static correction needs none
   b.contact = &b.model.add<PenaltyContact>("contact", *b.beam, *b.osc, c);
   b.model.add<MovingForce>("force", *b.beam, 0.3, speed, 25.0);
   b.model.finalize();
@@ -110,14 +129,16 @@ static void build(Built& b, double speed, BeamEnd left, BeamEnd right, bool rigi
 int main() {
   check_the_checker();
   const double speed = 22.0;
-  for (int variant = 0; variant < 4; ++variant) {
+  for (int variant = 0; variant < 5; ++variant) {
     Built b;
-    const BeamEnd ends[4][2] = {{BeamEnd::Free, BeamEnd::Free},
+    const BeamEnd ends[5][2] = {{BeamEnd::Free, BeamEnd::Free},
                                 {BeamEnd::Pinned, BeamEnd::Clamped},
                                 {BeamEnd::Clamped, BeamEnd::Pinned},
-                                {BeamEnd::Pinned, BeamEnd::Pinned}};
-    const double start = variant == 3 ? 1.2 : 0.0;  // variant 3: a window with its layers
-    build(b, speed, ends[variant][0], ends[variant][1], variant == 2, start);
+                                {BeamEnd::Pinned, BeamEnd::Pinned},
+                                {BeamEnd::Free, BeamEnd::Free}};
+    // variant 3: a window with its layers; 4: the same in modal form
+    const double start = variant >= 3 ? 1.2 : 0.0;
+    build(b, speed, ends[variant][0], ends[variant][1], variant == 2, start, variant == 4);
     const Model& m = b.model;
     std::mt19937 rng(42 + variant);
     std::uniform_real_distribution<double> U(-1, 1);
