@@ -84,8 +84,11 @@ def _modes_below(K, M, omega_c: float) -> tuple[np.ndarray, np.ndarray]:
     if n <= _LANCZOS_FROM or (limit == np.inf and n <= _DENSE_MAX):
         return dense()
     k = min(max(_count_below(K, M, limit) + 4, 16), n - 2) if limit < np.inf else min(64, n - 2)
+    # ARPACK's own starting vector is random: a fixed one makes the modes, and so the runs,
+    # the same bit for bit from one run to the next
+    v0 = np.random.default_rng(0).standard_normal(n)
     while True:
-        w2, V = spla.eigsh(K, k=k, M=M, sigma=0.0, which="LM")
+        w2, V = spla.eigsh(K, k=k, M=M, sigma=0.0, which="LM", v0=v0)
         order = np.argsort(w2)
         w2, V = w2[order], V[:, order]
         if w2[-1] > limit or k >= n - 2:
@@ -230,8 +233,9 @@ def _key(p: _core.BusbarParams) -> tuple:
     s = tuple((q.x, q.stiffness, q.damping, q.mass, q.rotational_stiffness, q.rigid)
               for q in p.supports)
     b, w = p.brackets, p.window
-    return (w.enabled, w.static_end_length, tuple(p.node_x), p.EI, p.mass_per_length, p.rayleigh_alpha, p.rayleigh_beta,
-            str(p.left_end), str(p.right_end), s, (b.x0, b.dx, tuple(b.y)))
+    return (w.enabled, w.static_end_length, tuple(p.node_x), p.EI, p.mass_per_length,
+            p.rayleigh_alpha, p.rayleigh_beta, str(p.left_end), str(p.right_end), s,
+            (b.x0, b.dx, tuple(b.y)))
 
 
 def modal_form(params: _core.BusbarParams, cutoff_hz: float,

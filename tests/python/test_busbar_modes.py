@@ -220,3 +220,7 @@ def test_lanczos_modes_of_a_long_window_are_lapacks():
         assert np.abs(s - 1).max() < 1e-8
         R = K @ V - (M @ V) * w2
         assert (np.linalg.norm(R, axis=0) / np.linalg.norm(K @ V, axis=0)).max() < 1e-8
+        # the same bit for bit when computed again (ARPACK's starting vector is fixed; with its
+        # random one a window's crossing took 34 542 to 34 869 steps from run to run)
+        w2b, Vb = busbar_modes._modes_below(K, M, 2 * np.pi * cutoff)
+        assert np.array_equal(w2, w2b) and np.array_equal(V, Vb)

@@ -229,9 +229,10 @@ void Busbar::update_modal_window() {
   // the layers on now
   const bool back_on = origin_ > 0, front_on = shifts_ < p_.window.max_shifts;
   mw_.damping.assign(n * n, 0.0);
-  mw_.damping_on = back_on || front_on;
   for (Index k = 0; k < n * n; ++k)
     mw_.damping[k] = (back_on ? mw_.sponge_back[k] : 0.0) + (front_on ? mw_.sponge_front[k] : 0.0);
+  // no layer on (or no layers at all): the residual and the Jacobian skip the block
+  mw_.damping_on = std::any_of(mw_.damping.begin(), mw_.damping.end(), [](double c) { return c != 0.0; });
   // static ends shorter than the interior ones (the line's ends within reach), or none
   mw_.stiffness.assign(n * n, 0.0);
   mw_.stiffness_on = false;
@@ -425,7 +426,7 @@ void Busbar::for_each_active_sponge(F&& f) const {
 
 void Busbar::residual(double, const double* y, const double*, double* r) const {
   if (modal()) {  // the brackets' offsets and the static ends' loads are in w_s
-    if (!p_.window.enabled) return;
+    if (!p_.window.enabled || !(mw_.damping_on || mw_.stiffness_on)) return;
     const Index n = n_modes_, o = offset();
     const double *eta = y + o, *rate = y + o + n;
     for (Index i = 0; i < n; ++i) {
@@ -468,7 +469,7 @@ void Busbar::residual(double, const double* y, const double*, double* r) const {
 
 void Busbar::jacobian(double, const double*, const double*, double, JacobianSink& J) const {
   if (modal()) {
-    if (!p_.window.enabled) return;
+    if (!p_.window.enabled || !(mw_.damping_on || mw_.stiffness_on)) return;
     const Index n = n_modes_, o = offset();
     for (Index i = 0; i < n; ++i)
       for (Index j = 0; j < n; ++j) {
@@ -801,7 +802,7 @@ void Busbar::static_rest(Index first, std::vector<double>& u) const {
   }
   Eigen::VectorXd x;
   bool ok;
-  if (m <= 256) {  // the entering spans: small and dense
+  if (m <= 256) {  // the entering spans: small and dense (the FE window's as before)
     Eigen::MatrixXd A = Eigen::MatrixXd::Zero(m, m);
     for (const auto& t : K) A(t.row(), t.col()) += t.value();
     const Eigen::LDLT<Eigen::MatrixXd> ldlt(A);
