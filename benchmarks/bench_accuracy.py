@@ -81,6 +81,14 @@ VARIANTS = {"default": {}, "rms": {"error_norm": "rms"},
             # KLU on the whole first-order system (the default eliminates the kinematic rows
             # where that makes the solve cheaper: solver.kinematic_elimination)
             "whole-klu": {"kinematic_elimination": "off"},
+            # the bodies' orientations weighed component by component (the earlier rule,
+            # solver.rotation_tolerance)
+            "component-rotations": {"rotation_tolerance": "component"},
+            # the multibody settings before solver.rotation_tolerance and solver.step_hold:
+            # orientations component by component, IDA's own step hold
+            "previous-multibody": {"rotation_tolerance": "component", "step_hold": 1.0},
+            # orientations against the quaternion's norm, IDA's own step hold
+            "norm-no-hold": {"step_hold": 1.0},
             # the busbar's modal form (busbar.modal_cutoff_hz) with the static correction
             "modal-100": {"busbar.modal_cutoff_hz": 100.0},
             "modal-200": {"busbar.modal_cutoff_hz": 200.0},

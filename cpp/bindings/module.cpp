@@ -423,6 +423,13 @@ PYBIND11_MODULE(_core, m) {
         md.jacobian(t, vec_ptr(y, md.size(), "y"), vec_ptr(yp, md.size(), "yp"), cj, v.data());
         return csc_tuple(md.pattern(), v);
       })
+      .def("describe_unknown", [](const Model& md, Index i) {
+        if (i < 0 || i >= md.size())
+          throw py::index_error("describe_unknown: unknown " + std::to_string(i) + " outside 0.." +
+                                std::to_string(md.size() - 1));
+        const Component* c = md.owner(i);
+        return c ? c->describe_unknown(i - c->offset()) : "row " + std::to_string(i);
+      }, py::arg("i"), "what unknown i is, in the owning component's words (the step report's)")
       .def("initial_guess", [](const Model& md) { return to_array(md.initial_guess()); })
       .def("evaluate_outputs", [](const Model& md, double t, const Vec& y, const Vec& yp) {
         std::vector<double> out(md.output_info().size());
@@ -451,6 +458,7 @@ PYBIND11_MODULE(_core, m) {
       .def_readwrite("atol", &SolverOptions::atol)
       .def_readwrite("atol_rate", &SolverOptions::atol_rate)
       .def_readwrite("atol_multiplier", &SolverOptions::atol_multiplier)
+      .def_readwrite("atol_rotation", &SolverOptions::atol_rotation)
       .def_readwrite("error_norm", &SolverOptions::error_norm)
       .def_readwrite("error_norm_block", &SolverOptions::error_norm_block)
       .def_readwrite("klu_ordering", &SolverOptions::klu_ordering)
@@ -473,6 +481,7 @@ PYBIND11_MODULE(_core, m) {
       .def_readwrite("nonlinear_convergence_coef", &SolverOptions::nonlinear_convergence_coef)
       .def_readwrite("delta_cj_setup", &SolverOptions::delta_cj_setup)
       .def_readwrite("jacobian_reuse_steps", &SolverOptions::jacobian_reuse_steps)
+      .def_readwrite("step_hold_min", &SolverOptions::step_hold_min)
       .def_readwrite("step_report", &SolverOptions::step_report);
 
   py::class_<Result>(m, "Result")

@@ -39,6 +39,8 @@ def options(settings: Mapping[str, Any] | None = None, *, multibody: bool, t_end
     o.step_report = s["step_report"]
     o.kinematic_elimination = s["kinematic_elimination"]
     o.atol = s["atol"] or (1e-9 if multibody else 1e-8)  # see solver.atol
+    if s["rotation_tolerance"] == "norm":  # see solver.rotation_tolerance
+        o.atol_rotation = o.rtol + o.atol
     o.max_step, o.initial_step = s["max_step"], s["initial_step"]
     if o.initial_step == 0.0 and multibody:
         o.initial_step = 1e-5  # see solver.initial_step
@@ -62,6 +64,7 @@ def options(settings: Mapping[str, Any] | None = None, *, multibody: bool, t_end
     if multibody:
         o.delta_cj_setup = 0.05
         o.jacobian_reuse_steps = 50
+    o.step_hold_min = s["step_hold"] or (0.7 if multibody else 1.0)  # see solver.step_hold
     o.t0 = t0
     o.t_end = t_end
     o.output_interval = output_interval

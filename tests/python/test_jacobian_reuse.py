@@ -39,6 +39,9 @@ def _run(reuse):
     o = solver_options(cfg)
     assert o.jacobian_reuse_steps == 50  # the multibody default
     o.jacobian_reuse_steps = reuse
+    # IDA's own step hold: many setups for the reuse to act on (with solver.step_hold's 0.7
+    # they are half as many, and more of them fall beyond the 50 steps)
+    o.step_hold_min = 1.0
     r = simulate(cfg, options=o)
     assert r.ok, r.message
     return r

@@ -1161,7 +1161,9 @@ void MultibodySystem::unknown_kinds(int* kind) const {
   for (Index k = 0; k < size(); ++k) kind[k] = 2;
   for (int b = 0; b < n_bodies(); ++b) {
     const int nq = 7 + n_modes(b);
-    for (int k = 0; k < block_size(b); ++k) kind[block_[b] + k] = k < nq ? 0 : 1;
+    // q = (r, e, q_f), u = (v, w, u_f): e orientation (3), w angular velocity (4)
+    for (int k = 0; k < block_size(b); ++k)
+      kind[block_[b] + k] = k < nq ? (k >= 3 && k < 7 ? 3 : 0) : (k >= nq + 3 && k < nq + 6 ? 4 : 1);
   }
 }
 

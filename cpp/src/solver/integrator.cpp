@@ -30,6 +30,26 @@ std::string describe_unknown(const Model& model, Index i) {
 
 using Clock = std::chrono::steady_clock;
 
+// The tolerances of an unknown of `kind` (Component::unknown_kinds): its weight in IDA's
+// error test is 1 / (kind_rtol |y_i| + kind_atol). With SolverOptions::atol_rotation set, an
+// orientation parameter's (3) tolerance is atol_rotation alone, whatever its own size, and an
+// angular velocity's (4) that times atol_rate: the same for every axis and body frame.
+bool rotation_norm(int kind, const SolverOptions& opt) {
+  return opt.atol_rotation > 0 && (kind == 3 || kind == 4);
+}
+double kind_rtol(int kind, const SolverOptions& opt) {
+  return rotation_norm(kind, opt) ? 0.0 : opt.rtol;
+}
+double kind_atol(int kind, const SolverOptions& opt) {
+  if (rotation_norm(kind, opt)) return kind == 3 ? opt.atol_rotation : opt.atol_rotation * opt.atol_rate;
+  return kind == 1 || kind == 4 ? opt.atol * opt.atol_rate
+                                : (kind == 2 ? opt.atol_multiplier : opt.atol);
+}
+
+// The block norm's blocks follow the position / velocity / multiplier split only: an
+// orientation (3) is position level, an angular rate (4) velocity level.
+int block_kind(int kind) { return kind == 3 ? 0 : (kind == 4 ? 1 : kind); }
+
 // Flush-to-zero and denormals-are-zero for the duration of a run. A busbar's static deflection
 // decays exponentially away from the load; kilometres away it reaches subnormal floats, whose
 // arithmetic is ~100x slower on x86 (measured: a 10 km busbar ran 4x slower per step). Values
@@ -79,7 +99,7 @@ struct RunContext {
   SolverStats* stats = nullptr;
   std::string error;           // first exception / non-finite message
   std::string ida_message;     // last message from IDA's error handler
-  double rtol = 0;
+  const double* rtol = nullptr;  // per unknown
   const double* atol = nullptr;  // per unknown
   // Jacobian reuse (SolverOptions::jacobian_reuse_steps): dF/dy and dF/dy' of the last fresh
   // evaluation, and IDA's step and convergence-failure counts then
@@ -147,11 +167,11 @@ int error_weights_cb(N_Vector y, N_Vector ewt, void* user) {
   const sunindextype n = N_VGetLength(y);
   const double* yv = N_VGetArrayPointer(y);
   double* w = N_VGetArrayPointer(ewt);
-  const double rtol = ctx->rtol;
+  const double* rtol = ctx->rtol;
   const double* atol = ctx->atol;
   bool ok = true;
   for (sunindextype i = 0; i < n; ++i) {
-    const double d = rtol * std::abs(yv[i]) + atol[i];
+    const double d = rtol[i] * std::abs(yv[i]) + atol[i];
     ok = ok && d > 0;
     w[i] = 1.0 / d;
   }
@@ -643,6 +663,7 @@ SUNLinearSolver make_klu(SUNContext ctx, SolverStats* stats, const std::string& 
 struct Sundials {
   SUNContext ctx = nullptr;
   N_Vector y = nullptr, yp = nullptr, id = nullptr, atol = nullptr;
+  std::vector<double> rtol;  // per unknown (kind_rtol), beside atol
   SUNMatrix A = nullptr;
   SUNLinearSolver ls = nullptr;
   void* ida = nullptr;
@@ -753,6 +774,7 @@ void SolverOptions::validate() const {
   positive(atol, "atol");
   positive(atol_rate, "atol_rate");
   positive(atol_multiplier, "atol_multiplier");
+  nonneg(atol_rotation, "atol_rotation");
   if (error_norm != "max" && error_norm != "rms" && error_norm != "block")
     throw std::invalid_argument("solver.error_norm: must be 'max', 'block' or 'rms', got '" +
                                 error_norm + "'");
@@ -774,6 +796,8 @@ void SolverOptions::validate() const {
     throw std::invalid_argument("solver.nonlinear_convergence_coef: must be > 0");
   if (jacobian_reuse_steps < 0)
     throw std::invalid_argument("solver.jacobian_reuse_steps: must be >= 0");
+  if (!(step_hold_min > 0 && step_hold_min <= 1))
+    throw std::invalid_argument("solver.step_hold_min: must be in (0, 1], got " + num(step_hold_min));
   if (!(delta_cj_setup >= 0 && delta_cj_setup < 1))
     throw std::invalid_argument("solver.delta_cj_setup: must be in [0, 1)");
   if (!std::isfinite(t0)) throw std::invalid_argument("solver.t0: must be finite");
@@ -968,9 +992,8 @@ std::string consistent_init(const Model& model, const SolverOptions& opt, double
       double& v = ids[i] != 0.0 ? yp[i] : y[i];
       v += d[i];
       // the integrator's own per-kind absolute tolerances
-      const double atol = kinds[i] == 1 ? opt.atol * opt.atol_rate
-                                        : (kinds[i] == 2 ? opt.atol_multiplier : opt.atol);
-      norm = std::max(norm, std::abs(d[i]) / (opt.rtol * std::abs(v) + atol));
+      norm = std::max(norm, std::abs(d[i]) / (kind_rtol(kinds[i], opt) * std::abs(v) +
+                                              kind_atol(kinds[i], opt)));
     }
     N_VDestroy(x);
     if (sf != 0) return "consistent initial values at t = " + num(t) + " s: linear solve failed";
@@ -1054,7 +1077,7 @@ Result Integrator::run(const ProgressFn& progress) {
       const Index end = c->offset() + c->size();
       while (lo < end) {
         Index hi = lo + 1;
-        while (hi < end && kinds[hi] == kinds[lo]) ++hi;
+        while (hi < end && block_kind(kinds[hi]) == block_kind(kinds[lo])) ++hi;
         const Index len = hi - lo;
         const Index pieces = (len + opt_.error_norm_block - 1) / opt_.error_norm_block;
         for (Index p = 1; p <= pieces; ++p) block_ends.push_back(lo + len * p / pieces);
@@ -1127,10 +1150,9 @@ Result Integrator::run(const ProgressFn& progress) {
     s.atol = N_VClone(s.y);
     const std::vector<int> kinds = model_.unknown_kinds();
     double* av = N_VGetArrayPointer(s.atol);
-    for (Index i = 0; i < n; ++i)
-      av[i] = kinds[i] == 1 ? opt_.atol * opt_.atol_rate
-                            : (kinds[i] == 2 ? opt_.atol_multiplier : opt_.atol);
-    ctx.rtol = opt_.rtol;
+    s.rtol.resize(n);
+    for (Index i = 0; i < n; ++i) av[i] = kind_atol(kinds[i], opt_), s.rtol[i] = kind_rtol(kinds[i], opt_);
+    ctx.rtol = s.rtol.data();
     ctx.atol = av;
     ctx.ida = s.ida;
     if (opt_.step_report) {
@@ -1167,6 +1189,8 @@ Result Integrator::run(const ProgressFn& progress) {
     check(IDASetMaxNonlinIters(s.ida, opt_.max_nonlinear_iterations), "IDASetMaxNonlinIters");
     check(IDASetNonlinConvCoef(s.ida, opt_.nonlinear_convergence_coef), "IDASetNonlinConvCoef");
     check(IDASetDeltaCjLSetup(s.ida, opt_.delta_cj_setup), "IDASetDeltaCjLSetup");
+    if (opt_.step_hold_min != 1.0)
+      check(IDASetEtaFixedStepBounds(s.ida, opt_.step_hold_min, 2.0), "IDASetEtaFixedStepBounds");
     if (opt_.max_step > 0) check(IDASetMaxStep(s.ida, opt_.max_step), "IDASetMaxStep");
     if (opt_.initial_step > 0) check(IDASetInitStep(s.ida, opt_.initial_step), "IDASetInitStep");
     check(IDASetStopTime(s.ida, t_last), "IDASetStopTime");  // moved to events as they come

@@ -131,6 +131,18 @@ SOLVER = Section(
             "(tests/python/test_coupled_accuracy.py). "
             "Otherwise at least 1e-30: far below the double-precision resolution of any "
             "deflection, while smaller values make IDA's error weights 1 / atol overflow.")),
+        Param("rotation_tolerance", str, "-", default="norm", choices=("norm", "component"),
+              doc=(
+            "How IDA's error test weighs the bodies' Euler parameters and angular "
+            "velocities. 'norm' (default): against the unit quaternion's norm, every "
+            "parameter within rtol + atol and every angular velocity within (rtol + atol) "
+            "2 pi 100 Hz (as for every velocity-level unknown), for every axis and body frame "
+            "alike. 'component': like the other unknowns, rtol |e_i| + atol, pcsim's earlier "
+            "rule, under which a body's small rotations about an axis whose e_i stays near 0 "
+            "are held up to 1 / rtol times tighter than the same rotations in a body frame "
+            "turned about that axis (tests/python/test_rotation_tolerance.py). Measured on "
+            "the car (benchmarks/README.md): fewer IDA steps, contact-force statistics within "
+            "0.07 % of converged references.")),
         Param("atol_multiplier", float, "-", default=0.0, ge=0.0, doc=(
             "Absolute tolerance of the constraint multipliers and contact forces in Newton's "
             "convergence test (they are out of IDA's error test). 0 = automatic: 1e-6 for the "
@@ -179,6 +191,13 @@ SOLVER = Section(
             "multibody models (load.kind = 'pantograph' or 'vehicle'), which start with "
             "1e-5 s: IDA's estimate from the y' norms can be 1e-13 s there, where Newton on "
             "the index-2 constraints is ill-conditioned and the start fails (measured).")),
+        Param("step_hold", float, "-", default=0.0, ge=0.0, le=1.0, doc=(
+            "IDA keeps its step while the step-size ratio it would choose lies between "
+            "step_hold and 2 (IDASetEtaFixedStepBounds); below it the step shrinks, a new cj "
+            "and so a new linear setup. 0 = automatic: 0.7 for the multibody models, whose "
+            "setups are costly (the multibody partials, a KLU refactorization); IDA's own 1 "
+            "otherwise (any ratio below 1 shrinks the step by at least 10 %). Measured "
+            "(benchmarks/README.md).")),
         Param("max_steps", int, "-", default=50000, ge=1, doc=(
             "Maximum number of internal steps between two output times (IDA mxstep) "
             "before the run fails. Default: assumed generous; IDA's own default is 500.")),

@@ -34,7 +34,8 @@ class Component {
   virtual void differential_ids(double* id) const;
   // Kind of each owned unknown for the error weights: 0 position level (m, rad), 1 velocity
   // level (m/s, rad/s), 2 multiplier (out of the error test; weighs only in Newton's
-  // convergence test). Default: all position level.
+  // convergence test), 3 orientation parameter (a body's Euler parameter), 4 angular velocity
+  // (SolverOptions::atol_rotation). Default: all position level.
   virtual void unknown_kinds(int* kind) const;
   // Initial guess of the owned unknowns for the static solve (default 0).
   virtual void initial_guess(double* y) const;

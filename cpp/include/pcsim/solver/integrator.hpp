@@ -22,6 +22,14 @@ struct SolverOptions {
   // Tied to atol it would demand 1e-10 N of a reaction at tight tolerances, which the
   // iteration matrix of an index-2 system at tiny steps cannot deliver.
   double atol_multiplier = 1e-6;
+  // Tolerance of orientation parameters (the bodies' Euler parameters) taken against the
+  // unit quaternion's norm: > 0, each one's error weighs 1 / atol_rotation whatever its own
+  // size, and an angular velocity's 1 / (atol_rotation atol_rate); 0, component by component
+  // like the other unknowns (rtol |e_i| + atol). Component by component a body's small
+  // rotations about an axis, whose e_i stays near 0, are held up to 1 / rtol times tighter
+  // than the same rotations described in a body frame turned about that axis, where e_i is
+  // near 1/sqrt(2). pcsim's front end gives rtol + atol (solver.rotation_tolerance).
+  double atol_rotation = 0;
   // The norm of IDA's error and Newton tests over the weighted errors e_i w_i,
   // w_i = 1 / (rtol |y_i| + atol_i):
   //   "rms"   IDA's own, sqrt(sum_i (e_i w_i)^2 / n). It divides by the count of all
@@ -75,6 +83,10 @@ struct SolverOptions {
   // IDA restarted. The iteration matrix only steers Newton; the error test and Newton's
   // convergence test, which set the accuracy, are unchanged.
   int jacobian_reuse_steps = 0;
+  // IDASetEtaFixedStepBounds' lower bound: the step is kept while the step-size ratio IDA
+  // would choose lies in (step_hold_min, 2); below it the step shrinks (IDA's default 1: any
+  // ratio below 1 shrinks the step by at least 10 %, a new cj and so a new linear setup).
+  double step_hold_min = 1.0;
   // What sets the step: after every step, the unknown with the largest weighted local error
   // estimate |e_i| w_i of those in the error test is counted against its group
   // (Component::unknown_group), and the step against its order (SolverStats::step_groups,
