@@ -84,11 +84,14 @@ VARIANTS = {"default": {}, "rms": {"error_norm": "rms"},
             # the bodies' orientations weighed component by component (the earlier rule,
             # solver.rotation_tolerance)
             "component-rotations": {"rotation_tolerance": "component"},
-            # the multibody settings before solver.rotation_tolerance and solver.step_hold:
-            # orientations component by component, IDA's own step hold
-            "previous-multibody": {"rotation_tolerance": "component", "step_hold": 1.0},
+            # the multibody settings before solver.rotation_tolerance, solver.step_hold and
+            # atol_multiplier 1e-3: orientations component by component, IDA's own step hold
             # orientations against the quaternion's norm, IDA's own step hold
             "norm-no-hold": {"step_hold": 1.0},
+            # the multibody models' earlier Newton tolerance of the reactions
+            "multiplier-1e-4": {"atol_multiplier": 1e-4},
+            "previous-multibody": {"rotation_tolerance": "component", "step_hold": 1.0,
+                                   "atol_multiplier": 1e-4},
             # the busbar's modal form (busbar.modal_cutoff_hz) with the static correction
             "modal-100": {"busbar.modal_cutoff_hz": 100.0},
             "modal-200": {"busbar.modal_cutoff_hz": 200.0},

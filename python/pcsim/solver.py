@@ -45,7 +45,7 @@ def options(settings: Mapping[str, Any] | None = None, *, multibody: bool, t_end
     if o.initial_step == 0.0 and multibody:
         o.initial_step = 1e-5  # see solver.initial_step
     o.max_steps = s["max_steps"]
-    o.atol_multiplier = s["atol_multiplier"] or (1e-4 if multibody else 1e-6)  # see the key
+    o.atol_multiplier = s["atol_multiplier"] or (1e-3 if multibody else 1e-6)  # see the key
     o.max_order = s["max_order"] or (2 if multibody else 5)  # see solver.max_order
     # A new Jacobian once cj has moved 5 % (IDA: 25 %): the multibody models then converge in
     # 1.01 Newton iterations per step instead of 1.65-2.07, at the same accuracy; measured on

@@ -146,10 +146,14 @@ SOLVER = Section(
         Param("atol_multiplier", float, "-", default=0.0, ge=0.0, doc=(
             "Absolute tolerance of the constraint multipliers and contact forces in Newton's "
             "convergence test (they are out of IDA's error test). 0 = automatic: 1e-6 for the "
-            "busbar with a moving force or the oscillator; 1e-4 for the multibody models, "
+            "busbar with a moving force or the oscillator; 1e-3 for the multibody models, "
             "whose index-2 iteration matrices have condition numbers of 1e17-1e20: with 1e-6 a "
-            "stiffened rigid-flexible pantograph failed Newton at t = 0 (measured), 1e-4 runs "
-            "every case.")),
+            "stiffened rigid-flexible pantograph failed Newton at t = 0 (measured). With 1e-4 "
+            "(the earlier value) the reactions, not the unknowns of the error test, made "
+            "Newton take a second iteration in a third of the car's steps; with 1e-3 1.01 "
+            "iterations per step, the same steps and contact-force errors (car on 1 km: "
+            "3 686 -> 2 679 iterations for 2 652 steps, worst error 0.037 % both; "
+            "benchmarks/README.md).")),
         Param("error_norm", str, "-", default="block", choices=("block", "max", "rms"), doc=(
             "Norm of IDA's error and Newton tests over the weighted errors "
             "e_i / (rtol |y_i| + atol_i). 'rms': IDA's own root mean square over all "
