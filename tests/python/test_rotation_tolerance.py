@@ -97,8 +97,8 @@ def _car(solver):
 def test_step_hold_reaches_ida_and_keeps_the_force():
     """solver.step_hold (multibody default 0.7): IDA keeps its step while the ratio it would
     choose lies in (0.7, 2). With IDA's own 1 every ratio below 1 shrinks the step, a new cj
-    and a linear setup: measured on this car 2.0x the setups (240 against 119). The force moves within the
-    solver's accuracy (measured 0.005 N)."""
+    and a linear setup: measured on this car 1.9x the setups (252 against 130). The force
+    moves within the solver's accuracy (measured 0.008 N, against an SD of 3.6 N)."""
     assert solver.options({}, multibody=True, t_end=1.0, output_interval=1e-3).step_hold_min == 0.7
     assert solver.options({}, multibody=False, t_end=1.0, output_interval=1e-3).step_hold_min == 1.0
     f_hold, st_hold = _car({})

@@ -71,3 +71,25 @@ def test_a_bad_value_names_the_key():
     d["solver"] = {**d["solver"], "step_report": "yes"}
     with pytest.raises(ConfigError, match="solver.step_report"):
         load_config_dict(d)
+
+
+def test_describe_unknown_names_each_unknown_in_its_component_s_words():
+    """Model.describe_unknown(i): the step report's names, unknown by unknown (used to label
+    linearised modes); an index outside the model is an IndexError naming the range."""
+
+    from pcsim import multibody as mb
+
+    sy = mb.System(gravity=(0.0, -9.81, 0.0))
+    sy.rigid_body("bob", 1.0, [0.01, 0, 0, 0, 0.01, 0, 0, 0, 0.01], position=(0.0, -0.5, 0.0))
+    sy.joint("hinge", "revolute", sy.marker("bob", (0.0, 0.5, 0.0)),
+             sy.marker(mb.GROUND, (0.0, 0.0, 0.0)), axis=(0, 0, 1))
+    sy.model.finalize()
+    names = [sy.model.describe_unknown(i) for i in range(sy.model.size)]
+    # a rigid body's block: x, y, z, e0..e3 (kinematic rows), then v, w (momentum rows)
+    assert names[0] == "mb body 'bob' x (kinematic row)"
+    assert names[4] == "mb body 'bob' e1 (kinematic row)"
+    assert names[7 + 5] == "mb body 'bob' w_z (momentum row)"
+    assert any("constraint row" in n for n in names)
+    assert len(set(names[:13])) == 13
+    with pytest.raises(IndexError, match="outside 0.."):
+        sy.model.describe_unknown(sy.model.size)

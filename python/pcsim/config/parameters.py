@@ -141,8 +141,8 @@ SOLVER = Section(
             "rule, under which a body's small rotations about an axis whose e_i stays near 0 "
             "are held up to 1 / rtol times tighter than the same rotations in a body frame "
             "turned about that axis (tests/python/test_rotation_tolerance.py). Measured on "
-            "the car (benchmarks/README.md): fewer IDA steps, contact-force statistics within "
-            "0.07 % of converged references.")),
+            "the car (README, Performance): 1.7-1.9x fewer IDA steps, contact-force "
+            "statistics within 0.09 % of converged references.")),
         Param("atol_multiplier", float, "-", default=0.0, ge=0.0, doc=(
             "Absolute tolerance of the constraint multipliers and contact forces in Newton's "
             "convergence test (they are out of IDA's error test). 0 = automatic: 1e-6 for the "
@@ -153,7 +153,7 @@ SOLVER = Section(
             "Newton take a second iteration in a third of the car's steps; with 1e-3 1.01 "
             "iterations per step, the same steps and contact-force errors (car on 1 km: "
             "3 686 -> 2 679 iterations for 2 652 steps, worst error 0.037 % both; "
-            "benchmarks/README.md).")),
+            "README, Performance).")),
         Param("error_norm", str, "-", default="block", choices=("block", "max", "rms"), doc=(
             "Norm of IDA's error and Newton tests over the weighted errors "
             "e_i / (rtol |y_i| + atol_i). 'rms': IDA's own root mean square over all "
@@ -200,8 +200,9 @@ SOLVER = Section(
             "step_hold and 2 (IDASetEtaFixedStepBounds); below it the step shrinks, a new cj "
             "and so a new linear setup. 0 = automatic: 0.7 for the multibody models, whose "
             "setups are costly (the multibody partials, a KLU refactorization); IDA's own 1 "
-            "otherwise (any ratio below 1 shrinks the step by at least 10 %). Measured "
-            "(benchmarks/README.md).")),
+            "otherwise (any ratio below 1 shrinks the step by at least 10 %). Measured on "
+            "the car on 1 km: 150 setups for 3 089 steps with 1, 16 for 2 652 with 0.7, "
+            "worst contact-force error 0.022 and 0.037 % (README, Performance).")),
         Param("max_steps", int, "-", default=50000, ge=1, doc=(
             "Maximum number of internal steps between two output times (IDA mxstep) "
             "before the run fails. Default: assumed generous; IDA's own default is 500.")),
