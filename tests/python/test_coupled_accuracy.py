@@ -24,6 +24,8 @@ def run(solver):
 def test_automatic_settings_against_a_tight_reference():
     ref = run({"max_order": 5, "rtol": 1e-8, "atol": 1e-10})
     auto = run({})
-    # measured: 0.32 % and 0.056 N with the default block norm (0.66 %, 0.117 N with 'rms')
+    # measured: 0.13 % and 0.077 N at the defaults (2026-12-24: orientations against the
+    # quaternion norm, step hold; 0.10 % and 0.055 N with the earlier rules; 0.66 %, 0.117 N
+    # with the RMS norm)
     assert abs(auto.std() / ref.std() - 1) < 1e-2, (auto.std(), ref.std())
     assert np.abs(auto - ref).max() < 0.2  # N, against an SD of about 2 N
