@@ -185,15 +185,33 @@ void Busbar::setup_modes() {
     for (Index i = 0; i < n; ++i) node_shapes_[d * n + i] = m.shapes[free_[d] * n + i];
   }
   if (!p_.window.enabled) return;
-  // the layers in modal coordinates, sum over their elements of Phi_e^T C_e Phi_e
+  // the layers in modal coordinates, sum over their elements of Phi_e^T C_e Phi_e, as
+  // Phi_L^T (C_L Phi_L) over each layer's node dofs L: one dense product (element by element,
+  // 16 rank-one updates of n x n each, it took 0.5 s for a 60-span window's 220 modes)
+  using RowMajor = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
   mw_ = ModalWindow{};
-  mw_.sponge_back.assign(n * n, 0.0), mw_.sponge_front.assign(n * n, 0.0);
-  for (const auto& se : sponge_) {
-    auto& D = se.front ? mw_.sponge_front : mw_.sponge_back;
-    for (int a = 0; a < 4; ++a)
-      for (int b = 0; b < 4; ++b)
-        add_outer(D, &node_shapes_[(2 * se.element + a) * n],
-                  &node_shapes_[(2 * se.element + b) * n], se.C[a][b], n);
+  for (const bool front : {false, true}) {
+    auto& D = front ? mw_.sponge_front : mw_.sponge_back;
+    D.assign(n * n, 0.0);
+    std::vector<Index> dofs, local(2 * nn, -1);
+    for (const auto& se : sponge_)
+      if (se.front == front)
+        for (int a = 0; a < 4; ++a)
+          if (local[2 * se.element + a] < 0) {
+            local[2 * se.element + a] = static_cast<Index>(dofs.size());
+            dofs.push_back(2 * se.element + a);
+          }
+    if (dofs.empty()) continue;
+    const Index nl = static_cast<Index>(dofs.size());
+    RowMajor phi(nl, n), cphi = RowMajor::Zero(nl, n);
+    for (Index k = 0; k < nl; ++k)
+      phi.row(k) = Eigen::Map<const Eigen::RowVectorXd>(&node_shapes_[dofs[k] * n], n);
+    for (const auto& se : sponge_)
+      if (se.front == front)
+        for (int a = 0; a < 4; ++a)
+          for (int b = 0; b < 4; ++b)
+            cphi.row(local[2 * se.element + a]) += se.C[a][b] * phi.row(local[2 * se.element + b]);
+    Eigen::Map<RowMajor>(D.data(), n, n).noalias() = phi.transpose() * cphi;
   }
   mw_.interior_front = interior_static_end(true);
   mw_.interior_back = interior_static_end(false);
@@ -427,16 +445,17 @@ void Busbar::for_each_active_sponge(F&& f) const {
 void Busbar::residual(double, const double* y, const double*, double* r) const {
   if (modal()) {  // the brackets' offsets and the static ends' loads are in w_s
     if (!p_.window.enabled || !(mw_.damping_on || mw_.stiffness_on)) return;
+    // Eigen's blocked product: a plain dot-product loop is one serial chain of additions
+    // (not reordered without -ffast-math), several times slower on a window's ~200 modes
+    using RowMajor = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
     const Index n = n_modes_, o = offset();
-    const double *eta = y + o, *rate = y + o + n;
-    for (Index i = 0; i < n; ++i) {
-      double f = 0;
-      if (mw_.damping_on)
-        for (Index j = 0; j < n; ++j) f += mw_.damping[i * n + j] * rate[j];
-      if (mw_.stiffness_on)
-        for (Index j = 0; j < n; ++j) f += mw_.stiffness[i * n + j] * eta[j];
-      r[o + n + i] += f;
-    }
+    Eigen::Map<Eigen::VectorXd> f(r + o + n, n);
+    if (mw_.damping_on)
+      f.noalias() += Eigen::Map<const RowMajor>(mw_.damping.data(), n, n) *
+                     Eigen::Map<const Eigen::VectorXd>(y + o + n, n);
+    if (mw_.stiffness_on)
+      f.noalias() += Eigen::Map<const RowMajor>(mw_.stiffness.data(), n, n) *
+                     Eigen::Map<const Eigen::VectorXd>(y + o, n);
     return;
   }
   if (!p_.brackets.empty()) {  // the brackets' offsets: the support springs' other ends
