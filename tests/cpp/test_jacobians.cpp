@@ -129,16 +129,18 @@ static void build(Built& b, double speed, BeamEnd left, BeamEnd right, bool rigi
 int main() {
   check_the_checker();
   const double speed = 22.0;
-  for (int variant = 0; variant < 5; ++variant) {
+  for (int variant = 0; variant < 6; ++variant) {
     Built b;
-    const BeamEnd ends[5][2] = {{BeamEnd::Free, BeamEnd::Free},
+    const BeamEnd ends[6][2] = {{BeamEnd::Free, BeamEnd::Free},
                                 {BeamEnd::Pinned, BeamEnd::Clamped},
                                 {BeamEnd::Clamped, BeamEnd::Pinned},
                                 {BeamEnd::Pinned, BeamEnd::Pinned},
+                                {BeamEnd::Free, BeamEnd::Free},
                                 {BeamEnd::Free, BeamEnd::Free}};
-    // variant 3: a window with its layers; 4: the same in modal form
-    const double start = variant >= 3 ? 1.2 : 0.0;
-    build(b, speed, ends[variant][0], ends[variant][1], variant == 2, start, variant == 4);
+    // variant 3: a window with its layers; 4: the same in modal form; 5: the modal form
+    // without a window (its dense damping in the residual, not the linear part)
+    const double start = variant == 3 || variant == 4 ? 1.2 : 0.0;
+    build(b, speed, ends[variant][0], ends[variant][1], variant == 2, start, variant >= 4);
     const Model& m = b.model;
     std::mt19937 rng(42 + variant);
     std::uniform_real_distribution<double> U(-1, 1);

@@ -174,6 +174,9 @@ void Busbar::setup_modes() {
   if (m.quasi_static < 0 || m.quasi_static > n)
     throw std::invalid_argument("busbar modes: quasi_static must be in [0, " + std::to_string(n) + "]");
   n_modes_ = n;
+  dense_damping_ = false;
+  for (Index i = 0; i < n; ++i)
+    for (Index j = 0; j < n; ++j) dense_damping_ = dense_damping_ || (i != j && m.damping[i * n + j] != 0);
   node_shapes_.assign(2 * nn * n, 0.0);
   node_static_.assign(2 * nn, 0.0);
   for (Index d = 0; d < 2 * nn; ++d) {
@@ -248,7 +251,8 @@ void Busbar::update_modal_window() {
   const bool back_on = origin_ > 0, front_on = shifts_ < p_.window.max_shifts;
   mw_.damping.assign(n * n, 0.0);
   for (Index k = 0; k < n * n; ++k)
-    mw_.damping[k] = (back_on ? mw_.sponge_back[k] : 0.0) + (front_on ? mw_.sponge_front[k] : 0.0);
+    mw_.damping[k] = (back_on ? mw_.sponge_back[k] : 0.0) + (front_on ? mw_.sponge_front[k] : 0.0) +
+                     (dense_damping_ ? p_.modes.damping[k] : 0.0);
   // no layer on (or no layers at all): the residual and the Jacobian skip the block
   mw_.damping_on = std::any_of(mw_.damping.begin(), mw_.damping.end(), [](double c) { return c != 0.0; });
   // static ends shorter than the interior ones (the line's ends within reach), or none
@@ -444,7 +448,17 @@ void Busbar::for_each_active_sponge(F&& f) const {
 
 void Busbar::residual(double, const double* y, const double*, double* r) const {
   if (modal()) {  // the brackets' offsets and the static ends' loads are in w_s
-    if (!p_.window.enabled || !(mw_.damping_on || mw_.stiffness_on)) return;
+    if (!p_.window.enabled) {
+      if (dense_damping_) {
+        using RowMajor = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
+        const Index n = n_modes_, o = offset();
+        Eigen::Map<Eigen::VectorXd>(r + o + n, n).noalias() +=
+            Eigen::Map<const RowMajor>(p_.modes.damping.data(), n, n) *
+            Eigen::Map<const Eigen::VectorXd>(y + o + n, n);
+      }
+      return;
+    }
+    if (!(mw_.damping_on || mw_.stiffness_on)) return;
     // Eigen's blocked product: a plain dot-product loop is one serial chain of additions
     // (not reordered without -ffast-math), several times slower on a window's ~200 modes
     using RowMajor = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
@@ -488,8 +502,14 @@ void Busbar::residual(double, const double* y, const double*, double* r) const {
 
 void Busbar::jacobian(double, const double*, const double*, double, JacobianSink& J) const {
   if (modal()) {
-    if (!p_.window.enabled || !(mw_.damping_on || mw_.stiffness_on)) return;
     const Index n = n_modes_, o = offset();
+    if (!p_.window.enabled) {
+      if (dense_damping_)
+        for (Index i = 0; i < n; ++i)
+          for (Index j = 0; j < n; ++j) J.add(o + n + i, o + n + j, p_.modes.damping[i * n + j]);
+      return;
+    }
+    if (!(mw_.damping_on || mw_.stiffness_on)) return;
     for (Index i = 0; i < n; ++i)
       for (Index j = 0; j < n; ++j) {
         if (mw_.damping_on) J.add(o + n + i, o + n + j, mw_.damping[i * n + j]);
@@ -518,8 +538,14 @@ void Busbar::differential_ids(double* id) const {
 }
 
 void Busbar::pattern(PatternBuilder& p) const {
-  if (!modal() || !p_.window.enabled) return;  // the FE form's terms lie in its linear part
+  if (!modal()) return;  // the FE form's terms lie in its linear part
   const Index n = n_modes_, o = offset();
+  if (!p_.window.enabled) {  // the dense modal damping, out of the linear part
+    if (dense_damping_)
+      for (Index i = 0; i < n; ++i)
+        for (Index j = 0; j < n; ++j) p.add(o + n + i, o + n + j);
+    return;
+  }
   for (Index i = 0; i < n; ++i)
     for (Index j = 0; j < n; ++j) p.add(o + n + i, o + n + j), p.add(o + n + i, o + j);
 }
@@ -532,8 +558,9 @@ void Busbar::linear_part(Triplets& a0, Triplets& a1) const {
       a0.add(o + i, o + n + i, -1.0);
       if (i < n - p_.modes.quasi_static) a1.add(o + n + i, o + n + i, 1.0);
       a0.add(o + n + i, o + i, p_.modes.omega[i] * p_.modes.omega[i]);
-      for (Index j = 0; j < n; ++j)
-        if (p_.modes.damping[i * n + j] != 0) a0.add(o + n + i, o + n + j, p_.modes.damping[i * n + j]);
+      // a diagonal damping here; a dense one in the residual (dense_damping_)
+      if (!dense_damping_ && p_.modes.damping[i * n + i] != 0)
+        a0.add(o + n + i, o + n + i, p_.modes.damping[i * n + i]);
     }
     return;
   }

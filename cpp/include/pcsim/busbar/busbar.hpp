@@ -187,6 +187,9 @@ class Busbar : public Component {
   std::vector<Index> dof_of_free_;  // local free index -> nodal dof
   Index n_free_ = 0;
   Index n_modes_ = 0;
+  // The modal damping has off-diagonal terms (discrete support dampers, layers): applied as a
+  // dense product in the residual rather than through the linear part's sparse rows.
+  bool dense_damping_ = false;
   std::vector<double> node_shapes_;  // modal form: (2 n_nodes) x n_modes, fixed dofs 0
   std::vector<double> node_static_;  // modal form: 2 n_nodes, w_s with the fixed values
   std::vector<Index> support_node_;
@@ -218,7 +221,8 @@ class Busbar : public Component {
   struct ModalWindow {
     std::vector<double> sponge_back, sponge_front;  // n x n: Phi^T C_layer Phi
     StaticEnd interior_front, interior_back;        // what the modes were computed with
-    std::vector<double> damping;                    // n x n: the layers on now
+    std::vector<double> damping;                    // n x n: the layers on now (+ the
+                                                    // modal damping if dense_damping_)
     std::vector<double> stiffness;                  // n x n: Phi^T (S - S_interior) Phi
     bool damping_on = false, stiffness_on = false;
   } mw_;
