@@ -427,8 +427,7 @@ PYBIND11_MODULE(_core, m) {
         if (i < 0 || i >= md.size())
           throw py::index_error("describe_unknown: unknown " + std::to_string(i) + " outside 0.." +
                                 std::to_string(md.size() - 1));
-        const Component* c = md.owner(i);
-        return c ? c->describe_unknown(i - c->offset()) : "row " + std::to_string(i);
+        return md.describe_unknown(i);
       }, py::arg("i"), "what unknown i is, in the owning component's words (the step report's)")
       .def("initial_guess", [](const Model& md) { return to_array(md.initial_guess()); })
       .def("evaluate_outputs", [](const Model& md, double t, const Vec& y, const Vec& yp) {

@@ -22,6 +22,16 @@ void element_mass(double m, double l, double Me[4][4]) {
     for (int j = 0; j < 4; ++j) Me[i][j] = v[i][j];
 }
 
+using RowMajorMatrix = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
+
+// r += D x (D n x n, row-major) by Eigen's blocked product: a plain dot-product loop is one
+// serial chain of additions (not reordered without -ffast-math), several times slower on a
+// window's ~200 modes
+void add_product(double* r, const std::vector<double>& D, const double* x, Index n) {
+  Eigen::Map<Eigen::VectorXd>(r, n).noalias() +=
+      Eigen::Map<const RowMajorMatrix>(D.data(), n, n) * Eigen::Map<const Eigen::VectorXd>(x, n);
+}
+
 // D += c pa pb^T (n x n, row-major): a nodal coupling c between two dofs in modal coordinates
 void add_outer(std::vector<double>& D, const double* pa, const double* pb, double c, Index n) {
   for (Index i = 0; i < n; ++i)
@@ -191,7 +201,6 @@ void Busbar::setup_modes() {
   // the layers in modal coordinates, sum over their elements of Phi_e^T C_e Phi_e, as
   // Phi_L^T (C_L Phi_L) over each layer's node dofs L: one dense product (element by element,
   // 16 rank-one updates of n x n each, it took 0.5 s for a 60-span window's 220 modes)
-  using RowMajor = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
   mw_ = ModalWindow{};
   for (const bool front : {false, true}) {
     auto& D = front ? mw_.sponge_front : mw_.sponge_back;
@@ -206,7 +215,7 @@ void Busbar::setup_modes() {
           }
     if (dofs.empty()) continue;
     const Index nl = static_cast<Index>(dofs.size());
-    RowMajor phi(nl, n), cphi = RowMajor::Zero(nl, n);
+    RowMajorMatrix phi(nl, n), cphi = RowMajorMatrix::Zero(nl, n);
     for (Index k = 0; k < nl; ++k)
       phi.row(k) = Eigen::Map<const Eigen::RowVectorXd>(&node_shapes_[dofs[k] * n], n);
     for (const auto& se : sponge_)
@@ -214,7 +223,7 @@ void Busbar::setup_modes() {
         for (int a = 0; a < 4; ++a)
           for (int b = 0; b < 4; ++b)
             cphi.row(local[2 * se.element + a]) += se.C[a][b] * phi.row(local[2 * se.element + b]);
-    Eigen::Map<RowMajor>(D.data(), n, n).noalias() = phi.transpose() * cphi;
+    Eigen::Map<RowMajorMatrix>(D.data(), n, n).noalias() = phi.transpose() * cphi;
   }
   mw_.interior_front = interior_static_end(true);
   mw_.interior_back = interior_static_end(false);
@@ -448,28 +457,9 @@ void Busbar::for_each_active_sponge(F&& f) const {
 
 void Busbar::residual(double, const double* y, const double*, double* r) const {
   if (modal()) {  // the brackets' offsets and the static ends' loads are in w_s
-    if (!p_.window.enabled) {
-      if (dense_damping_) {
-        using RowMajor = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
-        const Index n = n_modes_, o = offset();
-        Eigen::Map<Eigen::VectorXd>(r + o + n, n).noalias() +=
-            Eigen::Map<const RowMajor>(p_.modes.damping.data(), n, n) *
-            Eigen::Map<const Eigen::VectorXd>(y + o + n, n);
-      }
-      return;
-    }
-    if (!(mw_.damping_on || mw_.stiffness_on)) return;
-    // Eigen's blocked product: a plain dot-product loop is one serial chain of additions
-    // (not reordered without -ffast-math), several times slower on a window's ~200 modes
-    using RowMajor = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
     const Index n = n_modes_, o = offset();
-    Eigen::Map<Eigen::VectorXd> f(r + o + n, n);
-    if (mw_.damping_on)
-      f.noalias() += Eigen::Map<const RowMajor>(mw_.damping.data(), n, n) *
-                     Eigen::Map<const Eigen::VectorXd>(y + o + n, n);
-    if (mw_.stiffness_on)
-      f.noalias() += Eigen::Map<const RowMajor>(mw_.stiffness.data(), n, n) *
-                     Eigen::Map<const Eigen::VectorXd>(y + o, n);
+    if (const auto* D = modal_dense_damping()) add_product(r + o + n, *D, y + o + n, n);
+    if (const auto* S = modal_dense_stiffness()) add_product(r + o + n, *S, y + o, n);
     return;
   }
   if (!p_.brackets.empty()) {  // the brackets' offsets: the support springs' other ends
@@ -503,17 +493,12 @@ void Busbar::residual(double, const double* y, const double*, double* r) const {
 void Busbar::jacobian(double, const double*, const double*, double, JacobianSink& J) const {
   if (modal()) {
     const Index n = n_modes_, o = offset();
-    if (!p_.window.enabled) {
-      if (dense_damping_)
-        for (Index i = 0; i < n; ++i)
-          for (Index j = 0; j < n; ++j) J.add(o + n + i, o + n + j, p_.modes.damping[i * n + j]);
-      return;
-    }
-    if (!(mw_.damping_on || mw_.stiffness_on)) return;
+    const auto *D = modal_dense_damping(), *S = modal_dense_stiffness();
+    if (!D && !S) return;
     for (Index i = 0; i < n; ++i)
       for (Index j = 0; j < n; ++j) {
-        if (mw_.damping_on) J.add(o + n + i, o + n + j, mw_.damping[i * n + j]);
-        if (mw_.stiffness_on) J.add(o + n + i, o + j, mw_.stiffness[i * n + j]);
+        if (D) J.add(o + n + i, o + n + j, (*D)[i * n + j]);
+        if (S) J.add(o + n + i, o + j, (*S)[i * n + j]);
       }
     return;
   }
@@ -535,6 +520,15 @@ void Busbar::differential_ids(double* id) const {
   Component::differential_ids(id);
   if (modal())  // a quasi-static mode's rate: no inertia, algebraic
     for (Index k = n_modes_ - p_.modes.quasi_static; k < n_modes_; ++k) id[n_modes_ + k] = 0.0;
+}
+
+const std::vector<double>* Busbar::modal_dense_damping() const {
+  if (p_.window.enabled) return mw_.damping_on ? &mw_.damping : nullptr;
+  return dense_damping_ ? &p_.modes.damping : nullptr;
+}
+
+const std::vector<double>* Busbar::modal_dense_stiffness() const {
+  return p_.window.enabled && mw_.stiffness_on ? &mw_.stiffness : nullptr;
 }
 
 void Busbar::pattern(PatternBuilder& p) const {

@@ -23,11 +23,6 @@
 namespace pcsim {
 
 namespace {
-std::string describe_unknown(const Model& model, Index i) {
-  const Component* c = model.owner(i);
-  return c ? c->describe_unknown(i - c->offset()) : "row " + std::to_string(i);
-}
-
 using Clock = std::chrono::steady_clock;
 
 // The tolerances of an unknown of `kind` (Component::unknown_kinds): its weight in IDA's
@@ -925,7 +920,7 @@ int newton_static(const Model& model, const SolverOptions& opt, double t0,
   Index worst = 0;
   for (Index i = 0; i < n; ++i)
     if (std::abs(r[i]) > std::abs(r[worst])) worst = i;
-  const std::string where = describe_unknown(model, worst);
+  const std::string where = model.describe_unknown(worst);
   throw std::runtime_error("static equilibrium did not converge in " +
                            std::to_string(opt.static_max_iterations) +
                            " Newton iterations (max residual " + num(rnorm(r)) + ", at " +
@@ -1317,7 +1312,7 @@ Result Integrator::run(const ProgressFn& progress) {
           double largest = 0;
           const Index worst = largest_weighted_error(s.ida, ele, ew, ids, &largest);
           if (worst >= 0 && largest > 0)
-            msg += "; largest local error estimate at " + describe_unknown(model_, worst);
+            msg += "; largest local error estimate at " + model_.describe_unknown(worst);
           N_VDestroy(ele), N_VDestroy(ew);
         }
         if (!ctx.ida_message.empty()) msg += " [" + ctx.ida_message + "]";

@@ -87,6 +87,11 @@ const Component* Model::owner(Index i) const {
   return nullptr;
 }
 
+std::string Model::describe_unknown(Index i) const {
+  const Component* c = owner(i);
+  return c ? c->describe_unknown(i - c->offset()) : "row " + std::to_string(i);
+}
+
 std::vector<double> Model::differential_ids() const {
   std::vector<double> id(n_);
   for (auto& c : components_) c->differential_ids(id.data() + c->offset());

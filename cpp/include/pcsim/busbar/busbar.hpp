@@ -227,6 +227,11 @@ class Busbar : public Component {
     bool damping_on = false, stiffness_on = false;
   } mw_;
   void update_modal_window();
+  // The modal form's dense n x n blocks for the residual and the Jacobian, or nullptr: the
+  // damping (the window's layers on now and a dense modal damping; without a window the
+  // dense modal damping) on the rates, the static ends' change on the modal coordinates.
+  const std::vector<double>* modal_dense_damping() const;
+  const std::vector<double>* modal_dense_stiffness() const;
   StaticEnd interior_static_end(bool front) const;  // full length, the window inside the line
   // nodal dofs from modal coordinates (free dofs; fixed ones 0) + base
   void modal_to_nodal(const double* eta, const double* base, std::vector<double>& u) const;

@@ -28,6 +28,8 @@ class Model {
   const std::vector<std::unique_ptr<Component>>& components() const { return components_; }
   // Component that owns unknown i (for error messages).
   const Component* owner(Index i) const;
+  // What unknown i is, in its owning component's words (the step report's, the errors').
+  std::string describe_unknown(Index i) const;
 
   std::vector<double> differential_ids() const;
   std::vector<double> initial_guess() const;
