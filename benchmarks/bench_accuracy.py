@@ -69,6 +69,9 @@ CASES = {
     # second does not depend on the length): issue 14's wall time per km from 1 to 10 km
     "window-1000": ("oscillator", 1000.0, 0.0, 14),
     "window-10000": ("oscillator", 10000.0, 0.0, 14),
+    # the car's full 1 km crossing in the verified 60-span window (CAR_WINDOW; layers of
+    # 10 spans at 25 1/s): issue 14's target 2 for the full model
+    "car-window-1000": ("car", 1000.0, 0.0, 60),
 }
 # The 10 km car's reference run would take hours; its motion is the 1 km car's, and within
 # the 1.5 s the busbar beyond 1 km does not act on the contact to the references' accuracy:
@@ -97,6 +100,9 @@ VARIANTS = {"default": {}, "rms": {"error_norm": "rms"},
             "modal-200": {"busbar.modal_cutoff_hz": 200.0},
             "modal-200-o5": {"busbar.modal_cutoff_hz": 200.0, "max_order": 5},
             "modal-50": {"busbar.modal_cutoff_hz": 50.0},
+            "modal-30": {"busbar.modal_cutoff_hz": 30.0},
+            # every dense coupling between modes in Newton's matrix (busbar.modal_jacobian)
+            "modal-50-full": {"busbar.modal_cutoff_hz": 50.0, "busbar.modal_jacobian": "full"},
             # the whole-line cases in the 14-span window (an unbounded line, whose error
             # against the whole finite line's reference is then part of the error printed),
             # FE or modal (modes below 100 Hz)
@@ -120,6 +126,9 @@ def make_config(case: str, solver: dict):
     if model == "car":
         over.update({"load.kind": "vehicle", "pantograph.model": "rigid-flexible",
                      "track.seed": 1})
+        if window:  # the verified car window (README, Performance: the window under the car)
+            over.update({"busbar.window_lag_spans": 24, "busbar.window_sponge_spans": 10,
+                         "busbar.window_sponge_damping": 25.0})
     # a variant's keys: solver options, or dotted config keys (the busbar's modal form)
     over.update({(k if "." in k else f"solver.{k}"): v for k, v in solver.items()})
     return base.with_overrides(over)

@@ -138,7 +138,8 @@ PYBIND11_MODULE(_core, m) {
       .def_readwrite("shapes", &BusbarModes::shapes)
       .def_readwrite("static_y", &BusbarModes::static_y)
       .def_readwrite("flexibility", &BusbarModes::flexibility)
-      .def_readwrite("quasi_static", &BusbarModes::quasi_static);
+      .def_readwrite("quasi_static", &BusbarModes::quasi_static)
+      .def_readwrite("exact_jacobian", &BusbarModes::exact_jacobian);
 
   py::class_<BusbarParams>(m, "BusbarParams")
       .def(py::init<>())

@@ -101,7 +101,9 @@ def _busbar_params(b: Mapping[str, Any], load: Mapping[str, Any] | None = None,
         p.brackets = line
     if b.get("modal_cutoff_hz", 0.0) > 0:
         from .busbar_modes import modal_form  # here: an FE run never imports SciPy
-        p.modes = modal_form(p, b["modal_cutoff_hz"])
+        modes = modal_form(p, b["modal_cutoff_hz"])
+        modes.exact_jacobian = b["modal_jacobian"] == "full"  # see busbar.modal_jacobian
+        p.modes = modes
     return p
 
 

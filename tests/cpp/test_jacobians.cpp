@@ -61,8 +61,10 @@ struct Built {
 // modal: the window's modal form on made-up modes (only the Jacobian's consistency with the
 // residual is checked), with static ends of 2 spans, so the one behind, cut by the line's
 // start, differs from the modes' and adds its Phi^T dS Phi; the last mode quasi-static.
+// exact: the modal form's dense couplings all in the iteration matrix (BusbarModes::
+// exact_jacobian), which then must be the residual's own derivative.
 static void build(Built& b, double speed, BeamEnd left, BeamEnd right, bool rigid,
-                  double window = 0, bool modal = false) {
+                  double window = 0, bool modal = false, bool exact = true) {
   BusbarParams p;
   const int spans = 3, per = 3;
   const double span = 1.2;
@@ -109,6 +111,7 @@ static void build(Built& b, double speed, BeamEnd left, BeamEnd right, bool rigi
     p.modes.static_y.assign(nf, 0.0);
     p.modes.flexibility.assign(16 * (p.node_x.size() - 1), 0.0);
     p.modes.quasi_static = 1;
+    p.modes.exact_jacobian = exact;
   }
   b.beam = &b.model.add<Busbar>("busbar", p);
   OscillatorParams o;
@@ -124,6 +127,46 @@ static void build(Built& b, double speed, BeamEnd left, BeamEnd right, bool rigi
   b.contact = &b.model.add<PenaltyContact>("contact", *b.beam, *b.osc, c);
   b.model.add<MovingForce>("force", *b.beam, 0.3, speed, 25.0);
   b.model.finalize();
+}
+
+// Without exact_jacobian the modal form's iteration matrix leaves out exactly the dense
+// blocks' couplings between two dynamic modes (i != j, neither quasi-static): every other
+// entry is the exact one's, value for value, and the pattern holds no other entry.
+static void check_sparse_modal_jacobian(int variant, double start, const std::vector<double>& y,
+                                        const std::vector<double>& yp) {
+  const double speed = 22.0;
+  Built full, sparse;
+  build(full, speed, BeamEnd::Free, BeamEnd::Free, false, start, true, true);
+  build(sparse, speed, BeamEnd::Free, BeamEnd::Free, false, start, true, false);
+  const Model &mf = full.model, &ms = sparse.model;
+  const double t = (0.73 + start) / speed, cj = 2.5e4;
+  std::vector<double> Jf(mf.pattern().nnz()), Js(ms.pattern().nnz());
+  mf.jacobian(t, y.data(), yp.data(), cj, Jf.data());
+  ms.jacobian(t, y.data(), yp.data(), cj, Js.data());
+  const Index n = full.beam->size() / 2, o = full.beam->offset();
+  const Index dynamic = n - 1;  // the last mode quasi-static (build)
+  long left_out = 0, expected = 0, wrong = 0, extra = 0;
+  for (Index c = 0; c < mf.size(); ++c)
+    for (Index r = 0; r < mf.size(); ++r) {
+      const Index sf = mf.pattern().slot(r, c), ss = ms.pattern().slot(r, c);
+      if (ss >= 0 && sf < 0) extra++;
+      if (sf < 0) continue;
+      const Index i = r - o - n, j = c < o + n ? c - o : c - o - n;  // mode row, mode column
+      const bool coupling = r >= o + n && r < o + 2 * n && c >= o && c < o + 2 * n && i != j &&
+                            i < dynamic && j < dynamic;
+      if (ss < 0) {
+        left_out++;
+        if (!coupling) wrong++;
+      } else if (Js[ss] != Jf[sf]) {
+        wrong++;
+      }
+    }
+  // variant 5 (no window) has the dense damping alone; 4 also the static ends' stiffness
+  expected = (variant == 4 ? 2 : 1) * dynamic * (dynamic - 1);
+  CHECK(wrong == 0 && extra == 0, "variant %d sparse: %ld entries differ, %ld extra", variant,
+        wrong, extra);
+  CHECK(left_out == expected, "variant %d sparse: %ld entries left out, expected %ld", variant,
+        left_out, expected);
 }
 
 int main() {
@@ -170,6 +213,7 @@ int main() {
         CHECK((pen > 0) == st.active, "contact state at pen=%g", pen);
       }
     }
+    if (variant >= 4) check_sparse_modal_jacobian(variant, start, y, yp);
     std::printf("variant %d: n = %ld, nnz = %ld\n", variant, (long)m.size(), (long)m.pattern().nnz());
   }
   return pcsim_report("test_jacobians");

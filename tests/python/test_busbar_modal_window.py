@@ -124,3 +124,27 @@ def test_the_core_refuses_a_quasi_static_count_beyond_the_modes():
     p.modes = m
     with pytest.raises(ValueError, match="busbar modes: quasi_static must be in"):
         _core.Model().add_busbar("b", p)
+
+
+@pytest.mark.parametrize("busbar", [{}, {"window_spans": 0, "support_damping": 1e4}],
+                         ids=["window-layers", "whole-line-support-dampers"])
+def test_the_sparse_iteration_matrix_moves_newton_not_the_solution(busbar):
+    """busbar.modal_jacobian = 'sparse' (the default) leaves the dense couplings between
+    dynamic modes out of Newton's iteration matrix: the window's layers (and its static ends'
+    changes at the line's start), or discrete support dampers on the whole line. The residual
+    keeps them, so the contact force must be the exact Newton's ('full') to the solver's
+    tolerance (measured: 7e-5 and 4e-5 N at worst, statistics within 5e-7 relative), with
+    about as many Newton iterations per step (measured 1.68 against 1.87, 1.577 against
+    1.574) and far fewer nonzeros in the LU factors (692 against 7 664, 730 against 32 950). Were the couplings left out of the residual too, the layers would
+    not absorb and the dampers not damp: the force would move by far more (the FE window
+    test above rests on the same residual)."""
+    sparse = _run(_default_mesh(100.0).with_overrides(
+        {f"busbar.{k}": v for k, v in busbar.items()}))
+    full = _run(_default_mesh(100.0).with_overrides(
+        {"busbar.modal_jacobian": "full", **{f"busbar.{k}": v for k, v in busbar.items()}}))
+    df, ds = _worst(sparse, full)
+    assert df < 1e-3 and ds < 1e-5, (df, ds)
+    assert sparse.stats["lu_nnz"] < full.stats["lu_nnz"] / 5
+    nli = sparse.stats["nonlinear_iterations"] / sparse.stats["steps"]
+    assert nli < 1.05 * full.stats["nonlinear_iterations"] / full.stats["steps"]
+    assert sparse.stats["nonlinear_failures"] <= full.stats["nonlinear_failures"] + 2

@@ -497,6 +497,7 @@ void Busbar::jacobian(double, const double*, const double*, double, JacobianSink
     if (!D && !S) return;
     for (Index i = 0; i < n; ++i)
       for (Index j = 0; j < n; ++j) {
+        if (!modal_coupling_in_jacobian(i, j)) continue;
         if (D) J.add(o + n + i, o + n + j, (*D)[i * n + j]);
         if (S) J.add(o + n + i, o + j, (*S)[i * n + j]);
       }
@@ -537,11 +538,18 @@ void Busbar::pattern(PatternBuilder& p) const {
   if (!p_.window.enabled) {  // the dense modal damping, out of the linear part
     if (dense_damping_)
       for (Index i = 0; i < n; ++i)
-        for (Index j = 0; j < n; ++j) p.add(o + n + i, o + n + j);
+        for (Index j = 0; j < n; ++j)
+          if (modal_coupling_in_jacobian(i, j)) p.add(o + n + i, o + n + j);
     return;
   }
   for (Index i = 0; i < n; ++i)
-    for (Index j = 0; j < n; ++j) p.add(o + n + i, o + n + j), p.add(o + n + i, o + j);
+    for (Index j = 0; j < n; ++j)
+      if (modal_coupling_in_jacobian(i, j)) p.add(o + n + i, o + n + j), p.add(o + n + i, o + j);
+}
+
+bool Busbar::modal_coupling_in_jacobian(Index i, Index j) const {
+  const Index dynamic = n_modes_ - p_.modes.quasi_static;
+  return p_.modes.exact_jacobian || i == j || i >= dynamic || j >= dynamic;
 }
 
 void Busbar::linear_part(Triplets& a0, Triplets& a1) const {

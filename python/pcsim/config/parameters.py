@@ -419,6 +419,22 @@ BUSBAR = Section(
             "static response to loads at its end nodes, kept quasi-static; within 0.0035 N "
             "of the FE window at 100 Hz (tests/python/test_busbar_modal_window.py); the "
             "oscillator's 1 km crossing 5-6x faster (README, Performance).")),
+        Param("modal_jacobian", str, "-", default="sparse", choices=("sparse", "full"),
+              doc=(
+            "The modal form's dense couplings between modes (a window's absorbing layers and "
+            "static-end changes, discrete support dampers) in Newton's iteration matrix. "
+            "'sparse' (default): only their diagonal and the quasi-static modes' rows and "
+            "columns; a damping coupling c between two dynamic modes sits beside cj ~ 1/h on "
+            "the diagonal, a stiffness coupling k beside cj^2, so Newton's convergence slows "
+            "by about |c| / cj + |k| / cj^2 per iteration while the dense block's LU fill "
+            "goes; the residual keeps every term, so the solution is the same. 'full': every "
+            "term (exact Newton). Measured (README, Performance): the car's 1 km crossing "
+            "in a 60-span window below 50 Hz 1.9x faster (core 18.8 -> 9.9 s, the same "
+            "104 000 steps within 1 %, statistics within 0.002 N), the oscillator's window "
+            "below 100 Hz 2.6x (tests/python/test_busbar_modal_window.py). Newton slows "
+            "where the couplings reach cj: layers of 2 000 1/s (10x the default) made 503 "
+            "Newton failures in 16 466 steps against 1 in 10 792, though still faster; "
+            "choose 'full' there.")),
         Param("window_spans", int, "-", default=0, ge=0, doc=(
             "Length, in spans, of a window of busbar that travels with the load; only "
             "the window is integrated, so the cost per second no longer grows with the "

@@ -88,6 +88,14 @@ struct BusbarModes {
   // statically (relaxing at omega^2 / c, far above the band) instead of vibrating; their
   // rates are then algebraic unknowns.
   Index quasi_static = 0;
+  // The dense couplings between modes (the window's absorbing layers and static-end changes,
+  // discrete support dampers) in Newton's iteration matrix. false: only their diagonal and
+  // the quasi-static modes' rows and columns; between two dynamic modes a term c (damping,
+  // 1/s) sits beside cj ~ 1/h on the diagonal, a stiffness term k beside cj^2, so leaving them
+  // out slows Newton's convergence by a factor of about |c| / cj + |k| / cj^2 per iteration
+  // (1e-3 on the study's car), while the dense block's LU fill and solves go. The residual
+  // keeps every term: the solution is the same. true: every term (exact Newton).
+  bool exact_jacobian = false;
   bool empty() const { return omega.empty(); }
 };
 
@@ -232,6 +240,9 @@ class Busbar : public Component {
   // dense modal damping) on the rates, the static ends' change on the modal coordinates.
   const std::vector<double>* modal_dense_damping() const;
   const std::vector<double>* modal_dense_stiffness() const;
+  // Is the dense blocks' coupling of mode j into mode i's row in the iteration matrix?
+  // (BusbarModes::exact_jacobian)
+  bool modal_coupling_in_jacobian(Index i, Index j) const;
   StaticEnd interior_static_end(bool front) const;  // full length, the window inside the line
   // nodal dofs from modal coordinates (free dofs; fixed ones 0) + base
   void modal_to_nodal(const double* eta, const double* base, std::vector<double>& u) const;
