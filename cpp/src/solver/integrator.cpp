@@ -1217,6 +1217,11 @@ Result Integrator::run(const ProgressFn& progress) {
     IDAGetLastStep(s.ida, &h), st.last_step = h;
   };
 
+  // the whole output grid at once: growing by doubling copied the outputs (169 signals on
+  // the car) and faulted fresh pages in at every doubling
+  res.t.reserve(times.size());
+  res.outputs.reserve(times.size() * nout);
+  if (opt_.store_states) res.states.reserve(times.size() * n);
   size_t k0 = 0;
   if (times.front() <= t_first) {
     record(t_first, y, yp);
