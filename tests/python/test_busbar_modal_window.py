@@ -16,7 +16,7 @@ import numpy as np
 import pytest
 
 from pcsim import _core, busbar_modes
-from pcsim.config import load_config_dict
+from pcsim.config import load_config, load_config_dict
 from pcsim.model import _busbar_params, _values, simulate
 
 
@@ -148,3 +148,31 @@ def test_the_sparse_iteration_matrix_moves_newton_not_the_solution(busbar):
     nli = sparse.stats["nonlinear_iterations"] / sparse.stats["steps"]
     assert nli < 1.05 * full.stats["nonlinear_iterations"] / full.stats["steps"]
     assert sparse.stats["nonlinear_failures"] <= full.stats["nonlinear_failures"] + 2
+
+
+def test_under_the_car_the_modal_window_is_the_fe_window(request):
+    """The car (rigid-flexible pantograph, 80 km/h) mid 2 km line, 4 s, in the verified
+    60-span window (CAR_WINDOW): the modal form below 50 Hz (about 220 modes with the
+    window's end vectors, the layers' dense Phi^T C Phi in the residual, left out of Newton's matrix
+    between dynamic modes: busbar.modal_jacobian = 'sparse') against the FE window. The car's
+    multibody Newton with that matrix must converge as with the FE form's exact one, and the
+    contact force must be the FE window's within the two runs' own solver errors (each about
+    0.04 % against converged references on the full crossing, README, Performance).
+    Measured: mean, SD, max, min within 1.2e-4 relative (SD), the force within 0.031 N of
+    31 N peak to peak; 1.008 Newton iterations per step."""
+    base = load_config(request.config.rootpath / "examples" / "oscillator_multispan.toml")
+    base = base.with_overrides({
+        "busbar.n_spans": 200, "busbar.probes": [], "load.x0": 1000.0, "load.speed_kmh": 80.0,
+        "simulation.t_end": 4.0, "load.kind": "vehicle", "pantograph.model": "rigid-flexible",
+        "track.seed": 1, "busbar.window_spans": 60, "busbar.window_lag_spans": 24,
+        "busbar.window_sponge_spans": 10, "busbar.window_sponge_damping": 25.0})
+    fe = _run(base)
+    modal = _run(base.with_overrides({"busbar.modal_cutoff_hz": 50.0}))
+    assert modal.stats["scheduled_events"] == fe.stats["scheduled_events"] >= 6
+    assert modal.stats["n_unknowns"] < 0.1 * fe.stats["n_unknowns"]
+    assert modal.stats["nonlinear_iterations"] < 1.05 * modal.stats["steps"]
+    a = fe.signals["contact_force"][fe.time >= 1.0]
+    b = modal.signals["contact_force"][modal.time >= 1.0]
+    worst = max(abs(s(b) / s(a) - 1) for s in (np.mean, np.std, np.max, np.min))
+    assert worst < 5e-4, worst
+    assert np.abs(b - a).max() < 0.1, np.abs(b - a).max()
