@@ -13,8 +13,9 @@ and the mid-band peak of the head-acceleration spectrum.
 Settings compared (each one run of simulate(), the core's own wall time and statistics):
   fresh      the defaults with a fresh Jacobian at every linear setup (pcsim before the
              Jacobian reuse)
-  default    pcsim's defaults (solver.options: atol 1e-9, partials kept for up to 50 steps)
-  reuse-200  partials kept for up to 200 steps
+  default    pcsim's defaults (solver.options: atol 1e-9, partials kept for up to 1 000 steps)
+  reuse-50, reuse-200, reuse-10000   partials kept for up to 50 (the default before
+             2026-12-24), 200 or 10 000 steps (or until Newton slows down)
   atol-3e-9  the defaults with atol 3e-9 (measured, not taken: a flexible pendulum's
              deflection is then 1.7 % off the elastica instead of 0.57 %)
   atol-1e-8  the defaults with atol 1e-8
@@ -54,7 +55,9 @@ TIGHTER = {"max_order": 5, "rtol": 1e-9, "atol": 1e-11, "jacobian_reuse_steps": 
 SETTINGS = {
     "fresh": {"jacobian_reuse_steps": 0},
     "default": {},
+    "reuse-50": {"jacobian_reuse_steps": 50},
     "reuse-200": {"jacobian_reuse_steps": 200},
+    "reuse-10000": {"jacobian_reuse_steps": 10000},
     "atol-3e-9": {"atol": 3e-9},
     "atol-1e-8": {"atol": 1e-8},
     "order-3": {"max_order": 3},

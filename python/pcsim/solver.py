@@ -53,17 +53,20 @@ def options(settings: Mapping[str, Any] | None = None, *, multibody: bool, t_end
     # and 42.7 -> 30.4 s (benchmarks/README.md). The oscillator's iterations are cheap and its
     # KLU setups 4x more frequent with it: no gain there.
     # Between those setups the multibody partials (automatic differentiation of every
-    # element, 4 ms on the car) are kept for up to 50 steps (CVODE's default between two
-    # Jacobians) and only the iteration matrix dF/dy + cj dF/dy' is re-formed for the new
-    # cj; a Newton convergence failure or a restart evaluates them anew. It changes Newton's
-    # iteration matrix only, not the error test. Measured on the car (6 spans, 20 and
-    # 80 km/h, both pantographs): statistics within 2e-5 relative of fresh Jacobians, no
-    # Newton failure, the rigid car at 80 km/h (1 412 Jacobians for 10 441 steps) in 0.55x
-    # the core time; on the slider-crank (a full turn) 2 152 steps against 2 125
-    # (benchmarks/bench_car_solver.py, tests/cpp/test_multibody_slider_crank.cpp).
+    # element, 2-4 ms on the car) are kept for up to 1 000 steps and only the iteration
+    # matrix dF/dy + cj dF/dy' is re-formed for the new cj; a Newton convergence failure, a
+    # restart, or Newton slowing down (more than 1.3 iterations per step since they were
+    # evaluated: a mechanism whose Jacobian changes along the run) evaluates them anew. It
+    # changes Newton's iteration matrix only, not the error test. Measured on the car (6
+    # spans, 20 and 80 km/h, both pantographs, against converged references): the same
+    # worst errors as fresh Jacobians, 1.04-1.09 Newton iterations per step, at 80 km/h 0.54-
+    # 0.64x the core time of fresh ones (50 steps, the earlier default: 0.91-0.98x); the
+    # four-speed study's results within 3.3e-4 of those with 50; on the slider-crank (a full
+    # turn) 1.06x the fresh steps, 2.7x without the Newton trigger (benchmarks/README.md,
+    # tests/cpp/test_multibody_slider_crank.cpp).
     if multibody:
         o.delta_cj_setup = 0.05
-        o.jacobian_reuse_steps = 50
+        o.jacobian_reuse_steps = 1000
     o.step_hold_min = s["step_hold"] or (0.7 if multibody else 1.0)  # see solver.step_hold
     o.t0 = t0
     o.t_end = t_end

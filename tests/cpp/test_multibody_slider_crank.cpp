@@ -96,8 +96,9 @@ int main() {
   model.finalize();
 
   // pcsim's multibody solver policy too: a new iteration matrix once cj moved 5 %, the
-  // partials kept for up to 50 steps (SolverOptions::jacobian_reuse_steps); the same answer
-  for (const int reuse : {0, 50}) {
+  // partials kept for up to 1 000 steps (SolverOptions::jacobian_reuse_steps) or until Newton
+  // slows down; the same answer
+  for (const int reuse : {0, 1000}) {
     SolverOptions opt;
     opt.rtol = 1e-11;
     opt.atol = 1e-12;
@@ -154,13 +155,14 @@ int main() {
     }
   }
   // What reuse costs in steps: the crank turns a full circle, so its Jacobian changes within
-  // 50 steps (the car's vibrations about equilibrium do not). One run's step count moves by
-  // +-10 % with rtol alone (1e-11: 2 078 fresh, 2 308 reused; 9e-12: 2 082 and 2 107), so
-  // the comparison sums over seven tolerances (measured: reuse 1.02x the fresh steps; before
-  // the multibody Jacobian pattern was pruned to its structural nonzeros, 0.98x).
+  // 50 steps (the car's vibrations about equilibrium do not), and kept partials must be
+  // evaluated anew once Newton slows down. One run's step count moves by +-10 % with rtol
+  // alone, so the comparison sums over seven tolerances (measured 2026-12-24: 14 673 steps
+  // fresh; kept for up to 1 000 steps 15 496, 1.06x, and without the Newton trigger 39 035,
+  // 2.7x; kept for up to 50 steps 13 776, and 15 130 without the trigger).
   long sum_steps[2] = {0, 0};
   for (const double rtol : {7e-12, 8e-12, 9e-12, 1e-11, 1.1e-11, 1.25e-11, 1.5e-11})
-    for (const int reuse : {0, 50}) {
+    for (const int reuse : {0, 1000}) {
       SolverOptions opt;
       opt.rtol = rtol;
       opt.atol = 1e-12;

@@ -1,4 +1,4 @@
-"""Jacobian reuse (SolverOptions.jacobian_reuse_steps, the multibody models' default 50): a
+"""Jacobian reuse (SolverOptions.jacobian_reuse_steps, the multibody models' default 1 000): a
 linear setup re-forms dF/dy + cj dF/dy' from partials kept since an earlier step. Checked
 here: the iteration matrix the model assembles is affine in cj (what the re-forming relies
 on); on the car the reused matrices keep Newton converging (no convergence failure, few
@@ -37,10 +37,10 @@ def test_iteration_matrix_is_affine_in_cj():
 def _run(reuse):
     cfg = load_config_dict(CAR)
     o = solver_options(cfg)
-    assert o.jacobian_reuse_steps == 50  # the multibody default
+    assert o.jacobian_reuse_steps == 1000  # the multibody default
     o.jacobian_reuse_steps = reuse
     # IDA's own step hold: many setups for the reuse to act on (with solver.step_hold's 0.7
-    # they are half as many, and more of them fall beyond the 50 steps)
+    # they are half as many)
     o.step_hold_min = 1.0
     r = simulate(cfg, options=o)
     assert r.ok, r.message
@@ -48,7 +48,7 @@ def _run(reuse):
 
 
 def test_reused_jacobians_keep_newton_converging_and_the_result():
-    fresh, reused = _run(0), _run(50)
+    fresh, reused = _run(0), _run(1000)
     sf, sr = fresh.stats, reused.stats
     assert sf["jacobian_fresh"] == sf["jacobian_evals"]
     assert sr["nonlinear_failures"] == 0

@@ -101,7 +101,7 @@ struct RunContext {
   void* ida = nullptr;
   int reuse_steps = 0;
   bool partials_valid = false;  // false after a restart: the residual may have switched
-  long fresh_step = 0, fresh_ncf = 0;
+  long fresh_step = 0, fresh_ncf = 0, fresh_nni = 0;
   std::vector<double> dfdy, dfdyp;
   // The multipliers' Newton updates grow as 1 / h (index 2): below kMultiplierStep their
   // weights in IDA's error-weight vector (Newton's convergence test; they are out of the
@@ -153,6 +153,11 @@ constexpr double kMultiplierStep = 1e-6;  // s
 // A failure within this many steps of a scheduled event's restart is retried once from the
 // event with the run's first step (see the solve loop).
 constexpr long kEventRetrySteps = 20;
+// Kept multibody partials are evaluated anew once the steps since their evaluation (at least
+// kReuseNewtonMinSteps of them) took more than kReuseNewtonLimit Newton iterations each: with
+// fresh ones the car takes 1.00-1.06 per step (benchmarks/bench_car_solver.py).
+constexpr double kReuseNewtonLimit = 1.3;
+constexpr long kReuseNewtonMinSteps = 10;
 double multiplier_scale(double h) { return h > 0 ? std::min(1.0, h / kMultiplierStep) : 1.0; }
 
 // IDA's error weights 1 / (rtol |y_i| + atol_i) in one pass (its own takes four)
@@ -242,11 +247,19 @@ int jacobian_cb(realtype t, realtype cj, N_Vector y, N_Vector yp, N_Vector, SUNM
       ctx->model->jacobian(t, N_VGetArrayPointer(y), N_VGetArrayPointer(yp), cj, values);
       ctx->stats->jacobian_fresh++;
     } else {
-      long nst = 0, ncf = 0;
+      long nst = 0, ncf = 0, nni = 0;
       IDAGetNumSteps(ctx->ida, &nst);
       IDAGetNumNonlinSolvConvFails(ctx->ida, &ncf);
-      if (!ctx->partials_valid || ncf != ctx->fresh_ncf ||
-          nst - ctx->fresh_step >= ctx->reuse_steps) {
+      IDAGetNumNonlinSolvIters(ctx->ida, &nni);
+      // Kept partials slow Newton down before they make it fail: where the mechanism's
+      // Jacobian changes along the run (a crank turning), evaluate them anew once the steps
+      // since the last evaluation took kReuseNewtonLimit iterations each on average.
+      const long since = nst - ctx->fresh_step;
+      const bool newton_slowed =
+          since >= kReuseNewtonMinSteps &&
+          static_cast<double>(nni - ctx->fresh_nni) > kReuseNewtonLimit * static_cast<double>(since);
+      if (!ctx->partials_valid || ncf != ctx->fresh_ncf || since >= ctx->reuse_steps ||
+          newton_slowed) {
         // the iteration matrix is affine in cj: its values at cj = 0 and 1 are the partials
         ctx->dfdy.resize(nnz);
         ctx->dfdyp.resize(nnz);
@@ -258,6 +271,7 @@ int jacobian_cb(realtype t, realtype cj, N_Vector y, N_Vector yp, N_Vector, SUNM
         ctx->partials_valid = true;
         ctx->fresh_step = nst;
         ctx->fresh_ncf = ncf;
+        ctx->fresh_nni = nni;
         ctx->stats->jacobian_fresh++;
       }
       for (Index k = 0; k < nnz; ++k) values[k] = ctx->dfdy[k] + cj * ctx->dfdyp[k];
