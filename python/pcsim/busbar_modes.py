@@ -72,6 +72,57 @@ def _count_below(K, M, limit: float) -> int:
     return int(np.count_nonzero(lu.U.diagonal() < 0))
 
 
+class _BandedCholesky:
+    """K = U^T U by LAPACK's banded Cholesky (dpbtrf) in the dofs' own order, in which a
+    beam's stiffness is banded (half-bandwidth 3 for Hermite elements). Its solves cost
+    O(n b): SuperLU's took 1.2 ms each on a 60-span window's 4 800 dofs (0.2 ms here), and
+    the shift-invert Lanczos takes one per Lanczos vector. K not positive definite (a
+    busbar free to move as a whole) raises LinAlgError, which _build names."""
+
+    def __init__(self, K):
+        C = sp.coo_matrix(K)
+        self.n = K.shape[0]
+        self.u = int(np.max(np.abs(C.row - C.col))) if C.nnz else 0
+        up = C.row <= C.col
+        ab = np.zeros((self.u + 1, self.n))
+        np.add.at(ab, (self.u + C.row[up] - C.col[up], C.col[up]), C.data[up])
+        self.cb = scipy.linalg.cholesky_banded(ab, lower=False)
+
+    def solve(self, b):
+        return scipy.linalg.cho_solve_banded((self.cb, False), b)
+
+    def inverse_band(self) -> np.ndarray:
+        """Z[d, j] = (K^-1)[j + d, j] for d = 0..u: the band of the inverse, without the rest
+        of it, by the Takahashi recurrence. With L = U^T, K^-1 L = L^-T, upper triangular with
+        diagonal 1 / L_jj, so for i >= j within the band, column by column from the last:
+        Z_ij = (delta_ij / L_jj - sum_{k = j+1}^{j+u} Z_ik L_kj) / L_jj, every Z_ik in it
+        already known and within the band (Takahashi, Fagan & Chen 1973; Erisman & Tinney,
+        Comm. ACM 18, 1975). O(n u^2) instead of the n solves of the whole inverse."""
+        n, u = self.n, self.u
+        cb = self.cb.tolist()
+        Z = [[0.0] * n for _ in range(u + 1)]
+        for j in range(n - 1, -1, -1):
+            kmax = min(j + u, n - 1)
+            ljj = cb[u][j]
+            lk = [cb[u + j - k][k] for k in range(j + 1, kmax + 1)]  # L_kj = U_jk
+            for i in range(kmax, j, -1):
+                acc = 0.0
+                for k in range(j + 1, kmax + 1):
+                    acc += (Z[i - k][k] if i >= k else Z[k - i][i]) * lk[k - j - 1]
+                Z[i - j][j] = -acc / ljj
+            acc = 0.0
+            for k in range(j + 1, kmax + 1):
+                acc += Z[k - j][j] * lk[k - j - 1]
+            Z[0][j] = (1.0 / ljj - acc) / ljj
+        return np.array(Z)
+
+
+def _shift_invert(K):
+    """K^-1 as eigsh's OPinv for sigma = 0 (banded Cholesky)."""
+    chol = _BandedCholesky(K)
+    return spla.LinearOperator(K.shape, matvec=chol.solve, dtype=float)
+
+
 def _modes_below(K, M, omega_c: float) -> tuple[np.ndarray, np.ndarray]:
     n = K.shape[0]
     limit = omega_c**2 if omega_c < 1e150 else np.inf  # a cut-off above every mode: all
@@ -87,8 +138,9 @@ def _modes_below(K, M, omega_c: float) -> tuple[np.ndarray, np.ndarray]:
     # ARPACK's own starting vector is random: a fixed one makes the modes, and so the runs,
     # the same bit for bit from one run to the next
     v0 = np.random.default_rng(0).standard_normal(n)
+    OPinv = _shift_invert(K)
     while True:
-        w2, V = spla.eigsh(K, k=k, M=M, sigma=0.0, which="LM", v0=v0)
+        w2, V = spla.eigsh(K, k=k, M=M, sigma=0.0, which="LM", v0=v0, OPinv=OPinv)
         order = np.argsort(w2)
         w2, V = w2[order], V[:, order]
         if w2[-1] > limit or k >= n - 2:
@@ -107,7 +159,7 @@ def _modes_below(K, M, omega_c: float) -> tuple[np.ndarray, np.ndarray]:
         k = min(k, n - 2)
 
 
-def _with_end_attachments(K, M, w2, Phi, beam):
+def _with_end_attachments(K, M, w2, Phi, beam, chol):
     """The modes of a window, plus the static response to a load at each free dof of its two
     end nodes (K^-1 e), made M-orthogonal to the modes, M-orthonormalised and diagonalised by
     a Rayleigh-Ritz step (modal truncation augmentation). Their Rayleigh quotients lie above
@@ -122,7 +174,7 @@ def _with_end_attachments(K, M, w2, Phi, beam):
         return w2, Phi, 0
     E = np.zeros((K.shape[0], len(dofs)))
     E[dofs, np.arange(len(dofs))] = 1.0
-    A = spla.splu(K.tocsc()).solve(E)
+    A = chol.solve(E)
     size = np.sqrt(np.einsum("ij,ij->j", A, M @ A))
     for _ in range(2):  # twice: Gram-Schmidt against the modes in the mass inner product
         A -= Phi @ (Phi.T @ (M @ A))
@@ -180,43 +232,34 @@ def _build_unchecked(params: _core.BusbarParams, cutoff_hz: float, correction: b
     if not (np.all(np.isfinite(w2)) and np.all(w2 > 0) and np.all(np.isfinite(Phi))):
         raise ValueError("busbar.modal_cutoff_hz: the busbar's modes are not finite and "
                          "positive (check its EI, masses and supports)")
+    chol = _BandedCholesky(K)
     quasi_static = 0
     if windowed:
-        w2, Phi, quasi_static = _with_end_attachments(K, M, w2, Phi, beam)
+        w2, Phi, quasi_static = _with_end_attachments(K, M, w2, Phi, beam, chol)
     # the busbar's damping (Rayleigh on the beam elements, support dampers) in modal
     # coordinates: not diagonal, the support springs are in K but not in C
     Cm = Phi.T @ (C @ Phi)
     Cm = 0.5 * (Cm + Cm.T)
-    lu = spla.splu(K.tocsc())
     # in a window the core solves w_s itself at every position of the window
-    y_s = np.zeros(nf) if windowed else lu.solve(f_s)
-    # residual flexibility on each element's 4 nodal dofs (fixed dofs: 0)
+    y_s = np.zeros(nf) if windowed else chol.solve(f_s)
+    # residual flexibility on each element's 4 nodal dofs (fixed dofs: 0): the element's
+    # block of K^-1, which lies within K's band
     nn = beam.n_nodes
     free = np.array([beam.y_index(d) for d in range(2 * nn)])  # offset 0: the free index
     ne = nn - 1
     G = np.zeros((ne, 4, 4))
     if correction:
-        need: dict[int, list[tuple[int, int, int]]] = {}  # column -> (element, i, j) rows
-        for e in range(ne):
-            for i in range(4):
-                for j in range(4):
-                    fi, fj = free[2 * e + i], free[2 * e + j]
-                    if fi >= 0 and fj >= 0:
-                        need.setdefault(int(fj), []).append((e, i, j))
-        cols = sorted(need)
-        for a in range(0, len(cols), 512):
-            chunk = cols[a:a + 512]
-            rhs = np.zeros((nf, len(chunk)))
-            rhs[chunk, np.arange(len(chunk))] = 1.0
-            X = lu.solve(rhs)
-            for c, col in enumerate(chunk):
-                for e, i, j in need[col]:
-                    G[e, i, j] = X[free[2 * e + i], c]
-        inv_w2 = 1.0 / w2
-        for e in range(ne):
-            f = free[2 * e: 2 * e + 4]
-            P = np.where(f[:, None] >= 0, Phi[np.maximum(f, 0)], 0.0)
-            G[e] -= (P * inv_w2) @ P.T
+        Z = chol.inverse_band()
+        F = np.stack([free[2 * np.arange(ne) + i] for i in range(4)], axis=1)  # (ne, 4)
+        Fi, Fj = F[:, :, None], F[:, None, :]
+        ok = (Fi >= 0) & (Fj >= 0)
+        d = np.abs(Fi - Fj)
+        if np.any(d[ok] > chol.u):
+            raise ValueError("busbar.modal_cutoff_hz: an element's dofs lie outside the "
+                             "stiffness matrix's band")
+        G = np.where(ok, Z[np.minimum(d, chol.u), np.maximum(np.minimum(Fi, Fj), 0)], 0.0)
+        P = np.where((F >= 0)[:, :, None], Phi[np.maximum(F, 0)], 0.0)  # (ne, 4, modes)
+        G -= np.einsum("eik,ejk->eij", P / w2, P)
         G = 0.5 * (G + G.transpose(0, 2, 1))
     if not all(np.all(np.isfinite(a)) for a in (Cm, y_s, G)):
         raise ValueError("busbar.modal_cutoff_hz: the modal form's damping, static deflection "

@@ -106,7 +106,7 @@ def test_without_the_end_attachments_the_line_start_is_wrong(fe_window, monkeypa
     contact force is then off by about 2 N (measured 2.1 N), so the attachments are what the
     agreement above rests on."""
     monkeypatch.setattr(busbar_modes, "_with_end_attachments",
-                        lambda K, M, w2, Phi, beam: (w2, Phi, 0))
+                        lambda K, M, w2, Phi, beam, chol: (w2, Phi, 0))
     busbar_modes._CACHE.clear()
     try:
         r = _run(_default_mesh(100.0))

@@ -224,3 +224,32 @@ def test_lanczos_modes_of_a_long_window_are_lapacks():
         # random one a window's crossing took 34 542 to 34 869 steps from run to run)
         w2b, Vb = busbar_modes._modes_below(K, M, 2 * np.pi * cutoff)
         assert np.array_equal(w2, w2b) and np.array_equal(V, Vb)
+
+
+@pytest.mark.independent
+def test_the_banded_inverse_is_the_dense_inverse():
+    """The residual flexibility reads each element's block of K^-1 from its band, computed
+    by the Takahashi recurrence on the banded Cholesky factor: against numpy's dense inverse
+    on a busbar's K (4 spans, supports and pinned ends: half-bandwidth 3) and on a random
+    symmetric positive definite matrix of half-bandwidth 5, every entry within the band."""
+    import scipy.sparse as sp
+    cfg = load_config_dict({"busbar": {"n_spans": 4, "elements_per_span": 8},
+                            "load": {"speed_kmh": 80.0}})
+    K = busbar_modes.fe_matrices(_busbar_params(_values(cfg)["busbar"]))[0]
+    rng = np.random.default_rng(7)
+    n, u = 60, 5
+    A = np.zeros((n, n))
+    for d in range(u + 1):
+        v = rng.standard_normal(n - d)
+        A += np.diag(v, d) + (np.diag(v, -d) if d else 0)
+    A += (np.abs(A).sum(axis=1).max() + 1.0) * np.eye(n)  # diagonally dominant: SPD
+    for M, bw in ((K, 3), (sp.csc_matrix(A), u)):
+        chol = busbar_modes._BandedCholesky(M)
+        assert chol.u == bw
+        Zd = np.linalg.inv(M.toarray())
+        Z = chol.inverse_band()
+        for d in range(bw + 1):
+            want = np.diagonal(Zd, -d)
+            assert np.abs(Z[d, : M.shape[0] - d] - want).max() < 1e-10 * np.abs(Zd).max(), d
+        b = rng.standard_normal(M.shape[0])
+        assert np.abs(chol.solve(b) - Zd @ b).max() < 1e-10 * np.abs(Zd @ b).max()
