@@ -36,7 +36,6 @@ import numpy as np
 from scipy import fft as _fft
 from scipy import integrate as _integrate
 from scipy import interpolate as _interpolate
-from scipy import signal as _signal
 
 __all__ = [
     "Spectrum", "RationalSpectrum", "ISO8608Spectrum", "TabulatedSpectrum",
@@ -868,6 +867,8 @@ def classify_iso8608(x: Any, z: Any, waviness: float = 2.0,
             or not 8 <= nperseg <= x.size:
         raise ValueError(f"nperseg: expected an int in [8, {x.size}], got {nperseg!r}")
     d = float(dxs.mean())
+    from scipy import signal as _signal  # here: its import costs 0.6 s that a run never needs
+
     f, P = _signal.welch(z, fs=1.0 / d, window="hann", nperseg=nperseg,
                          noverlap=nperseg // 2, detrend="constant", scaling="density")
     sel = (f >= lo) & (f <= hi) & (f >= 4.0 / (nperseg * d))
