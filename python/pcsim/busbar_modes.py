@@ -258,8 +258,10 @@ def _build_unchecked(params: _core.BusbarParams, cutoff_hz: float, correction: b
             raise ValueError("busbar.modal_cutoff_hz: an element's dofs lie outside the "
                              "stiffness matrix's band")
         G = np.where(ok, Z[np.minimum(d, chol.u), np.maximum(np.minimum(Fi, Fj), 0)], 0.0)
-        P = np.where((F >= 0)[:, :, None], Phi[np.maximum(F, 0)], 0.0)  # (ne, 4, modes)
-        G -= np.einsum("eik,ejk->eij", P / w2, P)
+        for a in range(0, ne, 256):  # (elements, 4, modes) blocks of at most 256 elements
+            f = F[a:a + 256]
+            P = np.where((f >= 0)[:, :, None], Phi[np.maximum(f, 0)], 0.0)
+            G[a:a + 256] -= np.einsum("eik,ejk->eij", P / w2, P)
         G = 0.5 * (G + G.transpose(0, 2, 1))
     if not all(np.all(np.isfinite(a)) for a in (Cm, y_s, G)):
         raise ValueError("busbar.modal_cutoff_hz: the modal form's damping, static deflection "
