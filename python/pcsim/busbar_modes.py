@@ -117,13 +117,10 @@ class _BandedCholesky:
         return np.array(Z)
 
 
-def _shift_invert(K):
-    """K^-1 as eigsh's OPinv for sigma = 0 (banded Cholesky)."""
-    chol = _BandedCholesky(K)
-    return spla.LinearOperator(K.shape, matvec=chol.solve, dtype=float)
-
-
-def _modes_below(K, M, omega_c: float) -> tuple[np.ndarray, np.ndarray]:
+def _modes_below(K, M, omega_c: float, chol: _BandedCholesky | None = None
+                 ) -> tuple[np.ndarray, np.ndarray]:
+    """(omega^2, mass-normalised shapes) of (K, M) below omega_c; `chol`: K's factor, if
+    already made (the shift-invert Lanczos solves with it)."""
     n = K.shape[0]
     limit = omega_c**2 if omega_c < 1e150 else np.inf  # a cut-off above every mode: all
 
@@ -138,7 +135,8 @@ def _modes_below(K, M, omega_c: float) -> tuple[np.ndarray, np.ndarray]:
     # ARPACK's own starting vector is random: a fixed one makes the modes, and so the runs,
     # the same bit for bit from one run to the next
     v0 = np.random.default_rng(0).standard_normal(n)
-    OPinv = _shift_invert(K)
+    chol = _BandedCholesky(K) if chol is None else chol
+    OPinv = spla.LinearOperator(K.shape, matvec=chol.solve, dtype=float)  # K^-1: sigma = 0
     while True:
         w2, V = spla.eigsh(K, k=k, M=M, sigma=0.0, which="LM", v0=v0, OPinv=OPinv)
         order = np.argsort(w2)
@@ -218,7 +216,8 @@ def _build_unchecked(params: _core.BusbarParams, cutoff_hz: float, correction: b
                         K[fa, fb] += S[a, b]
         K = K.tocsc()
     omega_c = 2 * np.pi * cutoff_hz
-    w2, Phi = _modes_below(K, M, omega_c)
+    chol = _BandedCholesky(K)
+    w2, Phi = _modes_below(K, M, omega_c, chol)
     if len(w2) == 0:
         lowest = spla.eigsh(K, k=1, M=M, sigma=0.0, which="LM")[0][0] if nf > 2 else \
             scipy.linalg.eigh(K.toarray(), M.toarray(), eigvals_only=True)[0]
@@ -232,7 +231,6 @@ def _build_unchecked(params: _core.BusbarParams, cutoff_hz: float, correction: b
     if not (np.all(np.isfinite(w2)) and np.all(w2 > 0) and np.all(np.isfinite(Phi))):
         raise ValueError("busbar.modal_cutoff_hz: the busbar's modes are not finite and "
                          "positive (check its EI, masses and supports)")
-    chol = _BandedCholesky(K)
     quasi_static = 0
     if windowed:
         w2, Phi, quasi_static = _with_end_attachments(K, M, w2, Phi, beam, chol)

@@ -533,18 +533,17 @@ const std::vector<double>* Busbar::modal_dense_stiffness() const {
 }
 
 void Busbar::pattern(PatternBuilder& p) const {
-  if (!modal()) return;  // the FE form's terms lie in its linear part
+  // the FE form's terms lie in its linear part; the modal form's dense blocks: the damping
+  // (the window's, or a dense modal damping out of the linear part) and a window's stiffness
+  const bool window = p_.window.enabled;
+  if (!modal() || !(window || dense_damping_)) return;
   const Index n = n_modes_, o = offset();
-  if (!p_.window.enabled) {  // the dense modal damping, out of the linear part
-    if (dense_damping_)
-      for (Index i = 0; i < n; ++i)
-        for (Index j = 0; j < n; ++j)
-          if (modal_coupling_in_jacobian(i, j)) p.add(o + n + i, o + n + j);
-    return;
-  }
   for (Index i = 0; i < n; ++i)
     for (Index j = 0; j < n; ++j)
-      if (modal_coupling_in_jacobian(i, j)) p.add(o + n + i, o + n + j), p.add(o + n + i, o + j);
+      if (modal_coupling_in_jacobian(i, j)) {
+        p.add(o + n + i, o + n + j);
+        if (window) p.add(o + n + i, o + j);
+      }
 }
 
 bool Busbar::modal_coupling_in_jacobian(Index i, Index j) const {
