@@ -101,6 +101,10 @@ VARIANTS = {"default": {}, "rms": {"error_norm": "rms"},
             "modal-200-o5": {"busbar.modal_cutoff_hz": 200.0, "max_order": 5},
             "modal-50": {"busbar.modal_cutoff_hz": 50.0},
             "modal-30": {"busbar.modal_cutoff_hz": 30.0},
+            # the car cases at the oscillator file's atol, as they ran until 2026-12-25 (the
+            # multibody default is 1e-9)
+            "atol-1e-8": {"atol": 1e-8},
+            "modal-50-atol-1e-8": {"busbar.modal_cutoff_hz": 50.0, "atol": 1e-8},
             # every dense coupling between modes in Newton's matrix (busbar.modal_jacobian)
             "modal-50-full": {"busbar.modal_cutoff_hz": 50.0, "busbar.modal_jacobian": "full"},
             # the whole-line cases in the 14-span window (an unbounded line, whose error
@@ -124,8 +128,10 @@ def make_config(case: str, solver: dict):
             "busbar.probes": [], "simulation.t_end": t_end, "load.speed_kmh": 80.0,
             "busbar.window_spans": window}
     if model == "car":
+        # solver.atol back to automatic (the multibody rule, 1e-9): the oscillator's file sets
+        # 1e-8, which the car cases ran at until 2026-12-25 (README, Performance)
         over.update({"load.kind": "vehicle", "pantograph.model": "rigid-flexible",
-                     "track.seed": 1})
+                     "track.seed": 1, "solver.atol": 0.0})
         if window:  # the verified car window (README, Performance: the window under the car)
             over.update({"busbar.window_lag_spans": 24, "busbar.window_sponge_spans": 10,
                          "busbar.window_sponge_damping": 25.0})

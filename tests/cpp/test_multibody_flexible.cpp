@@ -122,6 +122,28 @@ int main() {
       }
     }
   }
+  {  // the position-level constraints (Phi on doubles alone, the constraint_violation output)
+     // against the residual's own rows of them, row by row, at a state off the manifold
+    std::vector<double> r(model.size());
+    model.residual(0.37, y.data(), yp.data(), r.data());
+    const Index pos0 = mbs.offset() + mbs.size() - mbs.n_constraints() - mbs.n_bodies();
+    const std::vector<double> pc = mbs.position_constraints(y.data(), 0.37);
+    CHECK(static_cast<Index>(pc.size()) == mbs.n_constraints() + mbs.n_bodies(), "%zu rows", pc.size());
+    double worst = 0, diff = 0;
+    int off = 0;
+    for (size_t q = 0; q < pc.size(); ++q) {
+      worst = std::max(worst, std::abs(r[pos0 + q]));
+      diff = std::max(diff, std::abs(pc[q] - r[pos0 + q]));
+      off += std::abs(r[pos0 + q]) > 1e-6;
+    }
+    CHECK(off >= mbs.n_constraints() - 1, "only %d of %d joint rows off the manifold", off,
+          mbs.n_constraints());
+    CHECK(diff <= 1e-15 * worst, "position constraints vs residual rows: %.3g", diff);
+    CHECK(mbs.constraint_violation(y.data(), 0.37) == worst, "constraint_violation %.17g vs %.17g",
+          mbs.constraint_violation(y.data(), 0.37), worst);
+    std::printf("position constraints vs residual rows: %.2e (largest %.4g, %d rows off)\n", diff,
+                worst, off);
+  }
   for (double cj : {0.0, 2.0, 50.0}) {
     int outside = 0;
     const double err = compare(model, 0.37, y, yp, cj, outside);

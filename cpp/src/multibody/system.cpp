@@ -741,6 +741,13 @@ class JointElement : public ElementT<JointElement> {
     if (mj_) react(oj, nfj_, nqi);
   }
 
+  // Phi alone on doubles (local unknowns as in run): the constraint_violation output's, at
+  // every output time, without the q-derivatives and reactions of the residual's evaluation
+  void violation(double t, const double* y, double* out) const {
+    phi(PoseView<double>(pose_of<double>(mi_, nfi_, y), si_),
+        PoseView<double>(pose_of<double>(mj_, nfj_, y + bi()), sj_), t, out);
+  }
+
   int rows() const { return m_; }
   bool moving_i() const { return mi_; }
   bool moving_j() const { return mj_; }
@@ -1353,22 +1360,31 @@ void MultibodySystem::jacobian(double t, const double* y, const double* yp, doub
   }
 }
 
-double MultibodySystem::constraint_violation(const double* y, double t) const {
+std::vector<double> MultibodySystem::position_constraints(const double* y, double t) const {
   build_elements();
-  // the position-level rows are the residual's mu rows and normalisation rows
-  double worst = 0;
-  double yl[kMaxLocal], ypl[kMaxLocal], rl[kMaxLocal];
-  const Index mu0 = offset() + n_block_ + n_constraints_;
-  // elements are ordered bodies, joints, forces, tires: only the first two have such rows
-  const size_t n_constrained = bodies_.size() + joints_.size();
-  for (size_t i = 0; i < n_constrained; ++i) {
-    const auto& e = elements_[i];
-    const size_t n = e->idx.size();
-    for (size_t k = 0; k < n; ++k) yl[k] = y[e->idx[k]], ypl[k] = 0.0;
-    e->eval(t, yl, ypl, rl);
-    for (size_t k = 0; k < n; ++k)
-      if (e->idx[k] >= mu0) worst = std::max(worst, std::abs(rl[k]));
+  // the joints' Phi on doubles alone and the Euler normalisations: a full element evaluation
+  // (inertia forces, Phi's q-derivatives, reactions) at every output time was 8 % of a
+  // rigid-flexible car run at 1 ms outputs
+  std::vector<double> out(n_constraints_ + n_bodies());
+  double yl[kMaxLocal];
+  Index c0 = 0;
+  for (size_t i = bodies_.size(); i < bodies_.size() + joints_.size(); ++i) {
+    const auto& e = static_cast<const JointElement&>(*elements_[i]);
+    for (size_t k = 0; k < e.idx.size(); ++k) yl[k] = y[e.idx[k]];
+    e.violation(t, yl, out.data() + c0);
+    c0 += e.rows();
   }
+  for (size_t i = 0; i < bodies_.size(); ++i) {
+    const auto& ix = elements_[i]->idx;
+    const double p0 = y[ix[3]], p1 = y[ix[4]], p2 = y[ix[5]], p3 = y[ix[6]];
+    out[c0 + i] = p0 * p0 + p1 * p1 + p2 * p2 + p3 * p3 - 1.0;
+  }
+  return out;
+}
+
+double MultibodySystem::constraint_violation(const double* y, double t) const {
+  double worst = 0;
+  for (double v : position_constraints(y, t)) worst = std::max(worst, std::abs(v));
   return worst;
 }
 

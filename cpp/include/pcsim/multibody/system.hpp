@@ -218,6 +218,9 @@ class MultibodySystem : public Component {
   // Generalized mass matrix (6 + n_modes square, row-major) of body b at y, and the body's
   // mass, centre of mass (body frame) and inertia about the frame origin at q_f = 0.
   std::vector<double> mass_matrix(int b, const double* y) const;
+  // The position-level constraints at y in the order of their multipliers: the joints' Phi
+  // (n_constraints), then each body's Euler normalisation |p|^2 - 1.
+  std::vector<double> position_constraints(const double* y, double t = 0) const;
   // Largest |Phi| of the joints and normalisations at y (constraint drift).
   double constraint_violation(const double* y, double t = 0) const;
   // Kinetic energy at y.
