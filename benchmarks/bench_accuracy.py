@@ -105,6 +105,9 @@ VARIANTS = {"default": {}, "rms": {"error_norm": "rms"},
             # multibody default is 1e-9)
             "atol-1e-8": {"atol": 1e-8},
             "modal-50-atol-1e-8": {"busbar.modal_cutoff_hz": 50.0, "atol": 1e-8},
+            "modal-50-atol-3e-8": {"busbar.modal_cutoff_hz": 50.0, "atol": 3e-8},
+            "modal-50-atol-1e-7": {"busbar.modal_cutoff_hz": 50.0, "atol": 1e-7},
+            "modal-30-atol-1e-7": {"busbar.modal_cutoff_hz": 30.0, "atol": 1e-7},
             # every dense coupling between modes in Newton's matrix (busbar.modal_jacobian)
             "modal-50-full": {"busbar.modal_cutoff_hz": 50.0, "busbar.modal_jacobian": "full"},
             # the whole-line cases in the 14-span window (an unbounded line, whose error

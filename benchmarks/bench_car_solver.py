@@ -62,6 +62,8 @@ SETTINGS = {
     "atol-1e-8": {"atol": 1e-8},
     "order-3": {"max_order": 3},
     "order-5": {"max_order": 5},
+    "order-3-atol-3e-9": {"max_order": 3, "atol": 3e-9},
+    "order-3-atol-1e-8": {"max_order": 3, "atol": 1e-8},
     "modal-100": {"busbar.modal_cutoff_hz": 100.0},
     "modal-100-o5": {"busbar.modal_cutoff_hz": 100.0, "max_order": 5},
 }
