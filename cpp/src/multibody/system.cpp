@@ -472,6 +472,12 @@ void inertia_forces(const Invariants& I, const M3<S>& A, const S* qf, const V3<S
   }
 }
 
+// The Euler normalisation |p|^2 - 1: the body's residual row and the drift output alike.
+template <class S>
+S euler_normalisation(const S& p0, const S& p1, const S& p2, const S& p3) {
+  return p0 * p0 + p1 * p1 + p2 * p2 + p3 * p3 - S(1.0);
+}
+
 // Equations of one body: kinematic rows, its Newton-Euler (and modal) equations and its
 // Euler normalisation. Local unknowns: q (7 + nf), u (6 + nf), mu_n (1).
 class BodyElement : public ElementT<BodyElement> {
@@ -495,7 +501,7 @@ class BodyElement : public ElementT<BodyElement> {
     else
       inertia_forces<kMaxModes>(I_, rotation(p), y + 7, w, y + U + 6, vd, wd, yp + U + 6,
                                 cast3<S>(g_), r + U);
-    r[U + 6 + nf] = p[0] * p[0] + p[1] * p[1] + p[2] * p[2] + p[3] * p[3] - S(1.0);
+    r[U + 6 + nf] = euler_normalisation(p[0], p[1], p[2], p[3]);
   }
   const Invariants& inv() const { return I_; }
 
@@ -1368,6 +1374,7 @@ std::vector<double> MultibodySystem::position_constraints(const double* y, doubl
   std::vector<double> out(n_constraints_ + n_bodies());
   double yl[kMaxLocal];
   Index c0 = 0;
+  // elements are ordered bodies, joints, forces, tires (build_elements)
   for (size_t i = bodies_.size(); i < bodies_.size() + joints_.size(); ++i) {
     const auto& e = static_cast<const JointElement&>(*elements_[i]);
     for (size_t k = 0; k < e.idx.size(); ++k) yl[k] = y[e.idx[k]];
@@ -1376,8 +1383,7 @@ std::vector<double> MultibodySystem::position_constraints(const double* y, doubl
   }
   for (size_t i = 0; i < bodies_.size(); ++i) {
     const auto& ix = elements_[i]->idx;
-    const double p0 = y[ix[3]], p1 = y[ix[4]], p2 = y[ix[5]], p3 = y[ix[6]];
-    out[c0 + i] = p0 * p0 + p1 * p1 + p2 * p2 + p3 * p3 - 1.0;
+    out[c0 + i] = euler_normalisation(y[ix[3]], y[ix[4]], y[ix[5]], y[ix[6]]);
   }
   return out;
 }
