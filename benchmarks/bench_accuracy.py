@@ -95,6 +95,11 @@ VARIANTS = {"default": {}, "rms": {"error_norm": "rms"},
             "multiplier-1e-4": {"atol_multiplier": 1e-4},
             "previous-multibody": {"rotation_tolerance": "component", "step_hold": 1.0,
                                    "atol_multiplier": 1e-4},
+            # the FE busbar's rotations held to the deflection error they make, or to atol in
+            # rad (solver.busbar_rotation_tolerance; 'auto', the default, is the first for
+            # the car, the second for the oscillator)
+            "rotation-deflection": {"busbar_rotation_tolerance": "deflection"},
+            "rotation-unit": {"busbar_rotation_tolerance": "unit"},
             # the busbar's modal form (busbar.modal_cutoff_hz) with the static correction
             "modal-100": {"busbar.modal_cutoff_hz": 100.0},
             "modal-200": {"busbar.modal_cutoff_hz": 200.0},

@@ -459,6 +459,7 @@ PYBIND11_MODULE(_core, m) {
       .def_readwrite("atol_rate", &SolverOptions::atol_rate)
       .def_readwrite("atol_multiplier", &SolverOptions::atol_multiplier)
       .def_readwrite("atol_rotation", &SolverOptions::atol_rotation)
+      .def_readwrite("lever_tolerances", &SolverOptions::lever_tolerances)
       .def_readwrite("error_norm", &SolverOptions::error_norm)
       .def_readwrite("error_norm_block", &SolverOptions::error_norm_block)
       .def_readwrite("klu_ordering", &SolverOptions::klu_ordering)

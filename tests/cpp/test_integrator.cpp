@@ -9,6 +9,7 @@
 #include <Eigen/Dense>
 
 #include "check.hpp"
+#include "pcsim/busbar/busbar.hpp"
 #include "pcsim/loads/moving_loads.hpp"
 #include "pcsim/solver/integrator.hpp"
 
@@ -23,6 +24,18 @@ static void sdof(Model& m, double mass, double k, double c, double s) {
   m.add<Oscillator>("sdof", o);
   m.finalize();
 }
+
+// An oscillator whose unknowns declare a lever (Component::unknown_levers).
+class LeveredOscillator : public Oscillator {
+ public:
+  LeveredOscillator(OscillatorParams p, double lever) : Oscillator("sdof", std::move(p)), lever_(lever) {}
+  void unknown_levers(double* l) const override {
+    for (Index i = 0; i < size(); ++i) l[i] = lever_;
+  }
+
+ private:
+  double lever_;
+};
 
 // true if opt.validate() throws an invalid_argument whose message names `key`
 static bool rejected_naming(const SolverOptions& opt, const char* key) {
@@ -346,6 +359,77 @@ int main() {
     opt.kinematic_elimination = "yes";
     CHECK(rejected_naming(opt, "solver.kinematic_elimination"),
           "kinematic_elimination = 'yes' rejected, naming the option");
+  }
+  {  // lever tolerances: atol_i / lever_i, so a lever of 1/2 at atol is the run at 2 atol
+     // (both exact in binary), and with lever_tolerances off the lever changes nothing
+    auto run = [&](double atol, double lever, bool on) {
+      OscillatorParams o;
+      o.masses = {mass};
+      o.stiffness = {k};
+      o.damping = {c};
+      o.static_force = {s};
+      Model m;
+      if (lever > 0) m.add<LeveredOscillator>(o, lever);
+      else m.add<Oscillator>("sdof", o);
+      m.finalize();
+      SolverOptions opt;
+      opt.atol = atol;
+      opt.lever_tolerances = on;
+      opt.t_end = 1.0;
+      opt.static_equilibrium = false;  // a step response: the tolerances set the steps
+      Integrator integ(m, opt);
+      return integ.run();
+    };
+    const Result plain = run(2e-9, 0, false), levered = run(1e-9, 0.5, true),
+                 off = run(1e-9, 0.5, false), tight = run(1e-9, 0, false);
+    CHECK(plain.status == "ok" && levered.status == "ok" && off.status == "ok", "runs");
+    CHECK(levered.stats.steps == plain.stats.steps && levered.outputs == plain.outputs,
+          "lever 1/2 at atol 1e-9: %ld steps, atol 2e-9: %ld", levered.stats.steps,
+          plain.stats.steps);
+    CHECK(off.stats.steps == tight.stats.steps && off.outputs == tight.outputs,
+          "lever ignored with lever_tolerances off: %ld against %ld steps", off.stats.steps,
+          tight.stats.steps);
+    CHECK(tight.stats.steps != plain.stats.steps, "the tolerance sets the steps (%ld, %ld)",
+          tight.stats.steps, plain.stats.steps);
+    std::printf("lever tolerances: %ld steps at atol 1e-9 with lever 1/2 and at 2e-9, %ld at "
+                "1e-9\n", levered.stats.steps, tight.stats.steps);
+  }
+  {  // the FE busbar's levers: a nodal rotation's largest share of the Hermite deflection
+     // between two nodes (sampled), over its longer adjacent element; none on deflections
+    BusbarParams p;
+    p.node_x = {0.0, 0.3, 0.8, 1.0, 1.6};
+    p.EI = 1.6e5;
+    p.mass_per_length = 7.2;
+    p.left_end = BeamEnd::Pinned;
+    BusbarSupport sp;
+    sp.x = 1.0;
+    sp.stiffness = 2e6;
+    p.supports.push_back(sp);
+    Model m;
+    Busbar& b = m.add<Busbar>("busbar", p);
+    m.finalize();
+    const std::vector<double> lever = m.unknown_levers();
+    auto share = [](double l) {  // max over xi of |N_theta|, N_theta at both element ends
+      double w = 0;
+      std::array<double, 4> N, dN;
+      for (int i = 0; i <= 3000; ++i) {
+        hermite(i / 3000.0, l, N, dN);
+        w = std::max({w, std::abs(N[1]), std::abs(N[3])});
+      }
+      return w;
+    };
+    int rotations = 0;
+    for (Index node = 0; node < b.n_nodes(); ++node) {
+      const Index iy = b.y_index(2 * node), ir = b.y_index(2 * node + 1);
+      if (iy >= 0) CHECK(lever[iy] == 0 && lever[b.v_index(2 * node)] == 0, "deflection %ld", (long)node);
+      if (ir < 0) continue;
+      const double l = std::max(node > 0 ? b.element_length(node - 1) : 0.0,
+                                node < b.n_elements() ? b.element_length(node) : 0.0);
+      CHECK_CLOSE(lever[ir], share(l), 1e-6, "rotation lever at node %ld", (long)node);
+      CHECK(lever[b.v_index(2 * node + 1)] == lever[ir], "rotation rate lever at node %ld", (long)node);
+      ++rotations;
+    }
+    CHECK(rotations == 5, "rotations free: %d", rotations);
   }
   return pcsim_report("test_integrator");
 }

@@ -32,9 +32,10 @@ def run(case):
     o = M.solver_options(cfg)
     o.jacobian_reuse_steps = 0  # a fresh Jacobian at every setup, as in the file's run
     # and the error test, step control and Newton tolerance of the file's run (before
-    # solver.rotation_tolerance, solver.step_hold and atol_multiplier 1e-3): the files check
-    # the models, not the solver's settings
+    # solver.rotation_tolerance, solver.step_hold, atol_multiplier 1e-3 and
+    # solver.busbar_rotation_tolerance): the files check the models, not the solver's settings
     o.atol_rotation, o.step_hold_min, o.atol_multiplier = 0.0, 1.0, 1e-4
+    o.lever_tolerances = False
     r = M.simulate(cfg, options=o)
     assert r.ok, r.message
     return r.time, np.column_stack([r.signals[s] for s in SIGNALS[case]])

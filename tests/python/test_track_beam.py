@@ -178,8 +178,10 @@ def test_busbar_fixed_in_space_reproduces_the_earlier_model():
         "load.speed_kmh": 60.0, "simulation.t_end": 2.0, "track.spectrum": "none",
         "track.span_lateral": 0.002, "track.span_sag": 0.002, "track.joint_step": 0.001,
         "track_beam.busbar_mounting": "fixed"})
-    opts = M.solver_options(cfg)  # that version's solver: IDA's RMS norm, its Jacobian reuse
-    opts.error_norm, opts.delta_cj_setup = "rms", 0.25
+    # that version's solver: IDA's RMS norm, its Jacobian reuse, the busbar's rotations at
+    # atol in rad
+    opts = M.solver_options(cfg)
+    opts.error_norm, opts.delta_cj_setup, opts.lever_tolerances = "rms", 0.25, False
     res = M.simulate(cfg, options=opts)
     assert res.ok, res.message
     f = res.signals["contact_force"][::5]

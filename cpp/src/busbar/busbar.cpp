@@ -702,6 +702,17 @@ std::string Busbar::describe_unknown(Index local) const {
          " m" + (vel ? " (momentum row)" : "");
 }
 
+void Busbar::unknown_levers(double* lever) const {
+  if (modal()) return;
+  for (Index f = 0; f < n_free_; ++f) {
+    const Index d = dof_of_free_[f], node = d / 2;
+    if (d % 2 == 0) continue;
+    const double l = std::max(node > 0 ? element_length(node - 1) : 0.0,
+                              node < n_elements() ? element_length(node) : 0.0);
+    lever[f] = lever[n_free_ + f] = 4.0 / 27.0 * l;
+  }
+}
+
 std::string Busbar::unknown_group(Index local) const {
   if (modal()) return describe_unknown(local);  // each mode on its own
   const bool vel = local >= n_free_;

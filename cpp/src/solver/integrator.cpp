@@ -41,6 +41,20 @@ double kind_atol(int kind, const SolverOptions& opt) {
                                 : (kind == 2 ? opt.atol_multiplier : opt.atol);
 }
 
+// Every unknown's absolute tolerance: its kind's, over its lever where it has one and
+// SolverOptions::lever_tolerances is set.
+std::vector<double> unknown_atols(const Model& model, const std::vector<int>& kinds,
+                                  const SolverOptions& opt) {
+  std::vector<double> a(kinds.size());
+  for (size_t i = 0; i < kinds.size(); ++i) a[i] = kind_atol(kinds[i], opt);
+  if (opt.lever_tolerances) {
+    const std::vector<double> lever = model.unknown_levers();
+    for (size_t i = 0; i < a.size(); ++i)
+      if (lever[i] > 0) a[i] /= lever[i];
+  }
+  return a;
+}
+
 // The block norm's blocks follow the position / velocity / multiplier split only: an
 // orientation (3) is position level, an angular rate (4) velocity level.
 int block_kind(int kind) { return kind == 3 ? 0 : (kind == 4 ? 1 : kind); }
@@ -957,6 +971,7 @@ std::string consistent_init(const Model& model, const SolverOptions& opt, double
   std::vector<double> r(n), j0(nnz), j1(nnz), rp(n), rm(n);
   std::vector<char> derived(n, 1);  // row has no unknown of this problem
   const std::vector<int> kinds = model.unknown_kinds();
+  const std::vector<double> atols = unknown_atols(model, kinds, opt);
   double* b = N_VGetArrayPointer(work);
   double previous = HUGE_VAL;
   for (int it = 0; it < 6; ++it) {
@@ -1001,8 +1016,7 @@ std::string consistent_init(const Model& model, const SolverOptions& opt, double
       double& v = ids[i] != 0.0 ? yp[i] : y[i];
       v += d[i];
       // the integrator's own per-kind absolute tolerances
-      norm = std::max(norm, std::abs(d[i]) / (kind_rtol(kinds[i], opt) * std::abs(v) +
-                                              kind_atol(kinds[i], opt)));
+      norm = std::max(norm, std::abs(d[i]) / (kind_rtol(kinds[i], opt) * std::abs(v) + atols[i]));
     }
     N_VDestroy(x);
     if (sf != 0) return "consistent initial values at t = " + num(t) + " s: linear solve failed";
@@ -1160,7 +1174,8 @@ Result Integrator::run(const ProgressFn& progress) {
     const std::vector<int> kinds = model_.unknown_kinds();
     double* av = N_VGetArrayPointer(s.atol);
     s.rtol.resize(n);
-    for (Index i = 0; i < n; ++i) av[i] = kind_atol(kinds[i], opt_), s.rtol[i] = kind_rtol(kinds[i], opt_);
+    const std::vector<double> atols = unknown_atols(model_, kinds, opt_);
+    for (Index i = 0; i < n; ++i) av[i] = atols[i], s.rtol[i] = kind_rtol(kinds[i], opt_);
     ctx.rtol = s.rtol.data();
     ctx.atol = av;
     ctx.ida = s.ida;

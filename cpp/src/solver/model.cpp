@@ -104,6 +104,12 @@ std::vector<int> Model::unknown_kinds() const {
   return k;
 }
 
+std::vector<double> Model::unknown_levers() const {
+  std::vector<double> l(n_, 0.0);
+  for (auto& c : components_) c->unknown_levers(l.data() + c->offset());
+  return l;
+}
+
 std::vector<double> Model::initial_guess() const {
   std::vector<double> y(n_);
   for (auto& c : components_) c->initial_guess(y.data() + c->offset());

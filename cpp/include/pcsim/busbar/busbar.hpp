@@ -136,6 +136,9 @@ class Busbar : public Component {
   void unknown_kinds(int* kind) const override {
     for (Index i = 0; i < size(); ++i) kind[i] = i < size() / 2 ? 0 : 1;
   }
+  // FE form: a node's rotation and rotation rate, 4/27 of its longer adjacent element (the
+  // largest of the Hermite rotation shape l xi (1 - xi)^2, at xi = 1/3).
+  void unknown_levers(double* lever) const override;
   Index size() const override { return modal() ? 2 * n_modes_ : 2 * n_free_; }
   bool modal() const { return n_modes_ > 0; }
   Index n_modes() const { return n_modes_; }

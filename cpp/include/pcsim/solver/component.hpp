@@ -37,6 +37,11 @@ class Component {
   // convergence test), 3 orientation parameter (a body's Euler parameter), 4 angular velocity
   // (SolverOptions::atol_rotation). Default: all position level.
   virtual void unknown_kinds(int* kind) const;
+  // The lever of each owned unknown (m): the length that turns an error in it into a
+  // displacement error, for an unknown whose own unit is not a displacement's (a beam node's
+  // rotation: the deflection it moves); 0: none (the default, left as the caller filled it).
+  // With SolverOptions::lever_tolerances its absolute tolerance is atol_i / lever.
+  virtual void unknown_levers(double* /*lever*/) const {}
   // Initial guess of the owned unknowns for the static solve (default 0).
   virtual void initial_guess(double* y) const;
   // Constant matrices: a0 receives dF/dy terms, a1 dF/dy' terms (global indices).

@@ -30,6 +30,12 @@ struct SolverOptions {
   // than the same rotations described in a body frame turned about that axis, where e_i is
   // near 1/sqrt(2). pcsim's front end gives rtol + atol (solver.rotation_tolerance).
   double atol_rotation = 0;
+  // Unknowns with a lever l_i (Component::unknown_levers: a busbar node's rotation and its
+  // rate, l_i = 4/27 of the longer adjacent element, the most a nodal rotation error moves
+  // the Hermite deflection between the nodes, per radian) get atol_i / l_i: their errors are
+  // held to the deflection error they make, not to atol in rad. false: atol_i in their own
+  // unit (rad, rad/s), as every other unknown.
+  bool lever_tolerances = false;
   // The norm of IDA's error and Newton tests over the weighted errors e_i w_i,
   // w_i = 1 / (rtol |y_i| + atol_i):
   //   "rms"   IDA's own, sqrt(sum_i (e_i w_i)^2 / n). It divides by the count of all

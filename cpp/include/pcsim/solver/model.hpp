@@ -34,6 +34,7 @@ class Model {
   std::vector<double> differential_ids() const;
   std::vector<double> initial_guess() const;
   std::vector<int> unknown_kinds() const;
+  std::vector<double> unknown_levers() const;  // 0 where a component declares none
 
   void residual(double t, const double* y, const double* yp, double* r) const;
   // values (pattern order) = dF/dy + cj dF/dy'.
