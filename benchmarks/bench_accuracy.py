@@ -96,8 +96,8 @@ VARIANTS = {"default": {}, "rms": {"error_norm": "rms"},
             "previous-multibody": {"rotation_tolerance": "component", "step_hold": 1.0,
                                    "atol_multiplier": 1e-4},
             # the FE busbar's rotations held to the deflection error they make, or to atol in
-            # rad (solver.busbar_rotation_tolerance; 'auto', the default, is the first for
-            # the car, the second for the oscillator)
+            # rad (solver.busbar_rotation_tolerance; the first is the default since
+            # 2026-12-25, the second the rule before)
             "rotation-deflection": {"busbar_rotation_tolerance": "deflection"},
             "rotation-unit": {"busbar_rotation_tolerance": "unit"},
             # the busbar's modal form (busbar.modal_cutoff_hz) with the static correction

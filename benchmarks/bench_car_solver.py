@@ -22,7 +22,7 @@ Settings compared (each one run of simulate(), the core's own wall time and stat
   order-3, order-5   the defaults with BDF orders up to 3 or 5 (the multibody default is 2)
   rotation-deflection, rotation-unit   the FE busbar's rotations held to the deflection
              error they make (solver.busbar_rotation_tolerance = 'deflection': atol /
-             (4/27 l); the car's default since 2026-12-25) or to atol in rad (the rule before)
+             (4/27 l); the default since 2026-12-25) or to atol in rad (the rule before)
   modal-100  the busbar's modal form (busbar.modal_cutoff_hz = 100), modes below 100 Hz plus
              the static correction; -o5 with BDF orders up to 5
 against a reference at BDF order 5, rtol 1e-8, atol 1e-10, Jacobian reuse off, kept in

@@ -41,8 +41,7 @@ def options(settings: Mapping[str, Any] | None = None, *, multibody: bool, t_end
     o.atol = s["atol"] or (1e-9 if multibody else 1e-8)  # see solver.atol
     if s["rotation_tolerance"] == "norm":  # see solver.rotation_tolerance
         o.atol_rotation = o.rtol + o.atol
-    o.lever_tolerances = {"deflection": True, "unit": False,  # see the key
-                          "auto": multibody}[s["busbar_rotation_tolerance"]]
+    o.lever_tolerances = s["busbar_rotation_tolerance"] == "deflection"  # see the key
     o.max_step, o.initial_step = s["max_step"], s["initial_step"]
     if o.initial_step == 0.0 and multibody:
         o.initial_step = 1e-5  # see solver.initial_step

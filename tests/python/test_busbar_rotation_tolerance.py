@@ -25,9 +25,9 @@ def test_settings_reach_the_solver_and_bad_input():
     def lever(keys, multibody):
         return solver.options(keys, multibody=multibody, t_end=1.0,
                               output_interval=1e-3).lever_tolerances
-    assert lever({}, True) and not lever({}, False)  # 'auto': the multibody models only
-    assert lever({"busbar_rotation_tolerance": "deflection"}, False)
+    assert lever({}, True) and lever({}, False)  # 'deflection' for every model
     assert not lever({"busbar_rotation_tolerance": "unit"}, True)
+    assert not lever({"busbar_rotation_tolerance": "unit"}, False)
     assert not _core.SolverOptions().lever_tolerances  # the C++ default: atol in rad
     with pytest.raises(ConfigError, match="solver.busbar_rotation_tolerance"):
         load_config_dict({"solver": {"busbar_rotation_tolerance": "rad"}})
@@ -36,7 +36,7 @@ def test_settings_reach_the_solver_and_bad_input():
 def test_the_car_against_a_converged_reference_under_both_rules():
     ref, _ = _car({"max_order": 5, "rtol": 1e-8, "atol": 1e-10,
                    "busbar_rotation_tolerance": "unit"})
-    dfl, s_dfl = _car({})  # auto: 'deflection' for the car
+    dfl, s_dfl = _car({})  # the default, 'deflection'
     unit, s_unit = _car({"busbar_rotation_tolerance": "unit"})
     # the rule reaches the error test: 13.5x looser rotations on 0.5 m elements change the
     # steps (measured 2 708 against 3 100 steps)

@@ -368,14 +368,18 @@ def test_a_failed_restart_after_a_shift_is_retried_from_the_shift(request):
     first restart fails with KLU on the whole first-order system; with the kinematic rows
     eliminated (the default) the round-off differs and this restart passes (the 1 km
     crossing on this mesh still takes 8 retries in 86 shifts, measured): the default run
-    must agree too."""
+    must agree too. The retried run keeps the rotations at atol in rad
+    (busbar_rotation_tolerance = 'unit', the rule when this was measured): under the default
+    'deflection' rule the end node's theta is held 54x looser on this mesh and the first
+    restart passes as well (measured 2026-12-25), so the retry would go unexercised."""
     cfg = load_config(request.config.rootpath / "examples" / "oscillator_multispan.toml")
     cfg = cfg.with_overrides({"busbar.probes": [], "busbar.elements_per_span": 80,
                               "busbar.n_spans": 20, "busbar.window_spans": 8,
                               "busbar.window_lag_spans": 2, "busbar.window_sponge_spans": 2,
                               "busbar.window_static_end_spans": 0, "simulation.t_end": 2.2})
     default = pcsim.simulate(cfg)
-    cfg = cfg.with_overrides({"solver.kinematic_elimination": "off"})
+    cfg = cfg.with_overrides({"solver.kinematic_elimination": "off",
+                              "solver.busbar_rotation_tolerance": "unit"})
     r = pcsim.simulate(cfg)
     capped = pcsim.simulate(cfg.with_overrides({"solver.max_step": 2e-4}))
     assert r.ok and capped.ok, (r.message, capped.message)

@@ -42,7 +42,12 @@ def _force_stats(r):
 @pytest.fixture(scope="module")
 def oscillator_runs(request):
     """The oscillator over the first 1.5 s of a 100 m and a 600 m busbar: the same motion,
-    only the count of busbar unknowns at rest ahead of it differs (6x)."""
+    only the count of busbar unknowns at rest ahead of it differs (6x). The two norms are
+    compared with the busbar's rotations at atol in rad (busbar_rotation_tolerance = 'unit',
+    the rule when the norms were measured): under the default 'deflection' rule the RMS
+    norm's error grows only 1.11x here (5.9e-4 -> 6.5e-4, measured 2026-12-25), too little
+    for the control below to tell the norms apart. The defaults ('block', 'deflection') are
+    run as well and held to the same bound."""
     base = load_config(request.config.rootpath / "examples" / "oscillator_multispan.toml")
     out = {}
     for n_spans in (10, 60):
@@ -50,19 +55,25 @@ def oscillator_runs(request):
                                    "simulation.t_end": 1.5})
         ref = simulate(cfg.with_overrides({"solver.rtol": 1e-8, "solver.atol": 1e-11}))
         assert ref.ok, ref.message
-        for norm in ("block", "rms"):
-            r = simulate(cfg.with_overrides({"solver.error_norm": norm}))
+        for name, over in (("block", {"solver.error_norm": "block"}),
+                           ("rms", {"solver.error_norm": "rms"}), ("default", {})):
+            if name != "default":
+                over["solver.busbar_rotation_tolerance"] = "unit"
+            r = simulate(cfg.with_overrides(over))
             assert r.ok, r.message
-            out[norm, n_spans] = np.abs(_force_stats(r) / _force_stats(ref) - 1)
+            out[name, n_spans] = np.abs(_force_stats(r) / _force_stats(ref) - 1)
     return out
 
 
 @pytest.mark.self_check
 def test_block_norm_error_does_not_grow_with_the_busbar_length(oscillator_runs):
     e = oscillator_runs
-    # measured (the worst of mean, SD, max, min; the min each time): block 100 m 4.4e-4,
-    # 600 m 5.2e-4; rms 100 m 5.7e-4, 600 m 1.24e-3
+    # measured 2026-12-25 (the worst of mean, SD, max, min), rotations at atol in rad:
+    # block 100 m 6.4e-4, 600 m 3.9e-4; rms 100 m 5.7e-4, 600 m 1.23e-3; the defaults
+    # (block, deflection) 100 m 1.8e-4, 600 m 1.5e-4
     assert e["block", 60].max() < 1.5 * e["block", 10].max()
     assert e["block", 60].max() < 2e-3
+    assert e["default", 60].max() < 1.5 * e["default", 10].max()
+    assert e["default", 60].max() < 2e-3
     # the RMS norm's error does grow: the test would notice the block norm being lost
     assert e["rms", 60].max() > 1.5 * e["rms", 10].max()

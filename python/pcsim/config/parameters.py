@@ -143,24 +143,22 @@ SOLVER = Section(
             "turned about that axis (tests/python/test_rotation_tolerance.py). Measured on "
             "the car (README, Performance): 1.7-1.9x fewer IDA steps, contact-force "
             "statistics within 0.09 % of converged references.")),
-        Param("busbar_rotation_tolerance", str, "-", default="auto",
-              choices=("auto", "deflection", "unit"), doc=(
+        Param("busbar_rotation_tolerance", str, "-", default="deflection",
+              choices=("deflection", "unit"), doc=(
             "How IDA's error test weighs the FE busbar's nodal rotations and their rates. "
-            "'deflection': atol divided by 4/27 of the node's longer adjacent element, the "
-            "most a nodal rotation error of 1 rad moves the Hermite deflection between two "
-            "nodes, in m: each rotation held to the deflection error it makes (13.5x atol in "
-            "rad on 0.5 m elements, 27x on 0.25 m). 'unit': atol in rad (and atol 2 pi "
-            "100 Hz in rad/s), like every other unknown in its own unit. 'auto' (default): "
-            "'deflection' for the multibody models (load.kind = 'pantograph' or 'vehicle'), "
-            "'unit' otherwise. Measured (README, Performance): on the study's car 4-12 % "
-            "fewer steps and most error-test failures at the element boundaries at 80 km/h "
-            "gone, the four-speed study's statistics within 0.05 % of those with 'unit', "
-            "the worst contact-force error against converged references 0.27 % (0.23 % "
-            "with 'unit'); the car's 1 km FE window 0.76x the core time. On the oscillator "
-            "'deflection' measured as fast or faster and more accurate too; 'auto' keeps "
-            "'unit' there until the oscillator's published figures (the Newmark "
-            "comparison among them) are re-measured. The modal form has no nodal "
-            "rotations.")),
+            "'deflection' (default): atol divided by 4/27 of the node's longer adjacent "
+            "element, the most a nodal rotation error of 1 rad moves the Hermite deflection "
+            "between two nodes, in m: each rotation held to the deflection error it makes "
+            "(13.5x atol in rad on 0.5 m elements, 27x on 0.25 m). 'unit': atol in rad (and "
+            "atol 2 pi 100 Hz in rad/s), like every other unknown in its own unit, pcsim's "
+            "rule before 2026-12-25. Measured (README, Performance): on the study's car "
+            "4-12 % fewer steps and most error-test failures at the element boundaries at "
+            "80 km/h gone, the four-speed study's statistics within 0.05 % of those with "
+            "'unit', the worst contact-force error against converged references 0.27 % "
+            "(0.23 % with 'unit'), the car's 1 km FE window in 0.76x the core time; on the "
+            "oscillator 2-4x more accurate, up to 1.1x the core time on 100 m and "
+            "0.8-0.9x on 1 and 10 km and in the window. "
+            "The modal form has no nodal rotations.")),
         Param("atol_multiplier", float, "-", default=0.0, ge=0.0, doc=(
             "Absolute tolerance of the constraint multipliers and contact forces in Newton's "
             "convergence test (they are out of IDA's error test). 0 = automatic: 1e-6 for the "
