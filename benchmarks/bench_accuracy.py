@@ -100,6 +100,10 @@ VARIANTS = {"default": {}, "rms": {"error_norm": "rms"},
             # 2026-12-25, the second the rule before)
             "rotation-deflection": {"busbar_rotation_tolerance": "deflection"},
             "rotation-unit": {"busbar_rotation_tolerance": "unit"},
+            # velocity-level unknowns held to atol x 2 pi f (solver.velocity_tolerance_hz;
+            # the default is 100 Hz)
+            "rate-1000": {"velocity_tolerance_hz": 1000.0},
+            "modal-50-rate-1000": {"busbar.modal_cutoff_hz": 50.0, "velocity_tolerance_hz": 1000.0},
             # the busbar's modal form (busbar.modal_cutoff_hz) with the static correction
             "modal-100": {"busbar.modal_cutoff_hz": 100.0},
             "modal-200": {"busbar.modal_cutoff_hz": 200.0},

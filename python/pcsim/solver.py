@@ -9,6 +9,7 @@ pcsim's: a four-body flexible chain took 25 s with them against 5.9 s with these
 
 from __future__ import annotations
 
+import math
 from typing import Any, Mapping
 
 from . import _core
@@ -42,6 +43,7 @@ def options(settings: Mapping[str, Any] | None = None, *, multibody: bool, t_end
     if s["rotation_tolerance"] == "norm":  # see solver.rotation_tolerance
         o.atol_rotation = o.rtol + o.atol
     o.lever_tolerances = s["busbar_rotation_tolerance"] == "deflection"  # see the key
+    o.atol_rate = 2.0 * math.pi * s["velocity_tolerance_hz"]  # see solver.velocity_tolerance_hz
     o.max_step, o.initial_step = s["max_step"], s["initial_step"]
     if o.initial_step == 0.0 and multibody:
         o.initial_step = 1e-5  # see solver.initial_step
