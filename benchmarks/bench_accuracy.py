@@ -104,6 +104,9 @@ VARIANTS = {"default": {}, "rms": {"error_norm": "rms"},
             # the default is 100 Hz)
             "rate-1000": {"velocity_tolerance_hz": 1000.0},
             "modal-50-rate-1000": {"busbar.modal_cutoff_hz": 50.0, "velocity_tolerance_hz": 1000.0},
+            "rate-1000-all": {"velocity_tolerance_hz": 1000.0, "modal_velocity_tolerance_hz": 1000.0},
+            "modal-50-rate-1000-all": {"busbar.modal_cutoff_hz": 50.0, "velocity_tolerance_hz": 1000.0,
+                                       "modal_velocity_tolerance_hz": 1000.0},
             # the busbar's modal form (busbar.modal_cutoff_hz) with the static correction
             "modal-100": {"busbar.modal_cutoff_hz": 100.0},
             "modal-200": {"busbar.modal_cutoff_hz": 200.0},

@@ -24,6 +24,8 @@ Settings compared (each one run of simulate(), the core's own wall time and stat
              error they make (solver.busbar_rotation_tolerance = 'deflection': atol /
              (4/27 l); the default since 2026-12-25) or to atol in rad (the rule before)
   rate-300, rate-1000   velocity-level unknowns held to atol x 2 pi f with f = 300 or 1000 Hz
+             (solver.velocity_tolerance_hz; -all: the flexible links' modal rates too,
+             solver.modal_velocity_tolerance_hz)
              (solver.velocity_tolerance_hz; the default is 100 Hz)
   modal-100  the busbar's modal form (busbar.modal_cutoff_hz = 100), modes below 100 Hz plus
              the static correction; -o5 with BDF orders up to 5
@@ -73,6 +75,8 @@ SETTINGS = {
     "rotation-unit": {"lever_tolerances": False},
     "rate-300": {"solver.velocity_tolerance_hz": 300.0},
     "rate-1000": {"solver.velocity_tolerance_hz": 1000.0},
+    "rate-1000-all": {"solver.velocity_tolerance_hz": 1000.0,
+                      "solver.modal_velocity_tolerance_hz": 1000.0},
     "modal-100": {"busbar.modal_cutoff_hz": 100.0},
     "modal-100-o5": {"busbar.modal_cutoff_hz": 100.0, "max_order": 5},
 }

@@ -457,6 +457,7 @@ PYBIND11_MODULE(_core, m) {
       .def_readwrite("rtol", &SolverOptions::rtol)
       .def_readwrite("atol", &SolverOptions::atol)
       .def_readwrite("atol_rate", &SolverOptions::atol_rate)
+      .def_readwrite("atol_rate_modal", &SolverOptions::atol_rate_modal)
       .def_readwrite("atol_multiplier", &SolverOptions::atol_multiplier)
       .def_readwrite("atol_rotation", &SolverOptions::atol_rotation)
       .def_readwrite("lever_tolerances", &SolverOptions::lever_tolerances)

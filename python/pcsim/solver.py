@@ -43,7 +43,9 @@ def options(settings: Mapping[str, Any] | None = None, *, multibody: bool, t_end
     if s["rotation_tolerance"] == "norm":  # see solver.rotation_tolerance
         o.atol_rotation = o.rtol + o.atol
     o.lever_tolerances = s["busbar_rotation_tolerance"] == "deflection"  # see the key
-    o.atol_rate = 2.0 * math.pi * s["velocity_tolerance_hz"]  # see solver.velocity_tolerance_hz
+    # see solver.velocity_tolerance_hz and solver.modal_velocity_tolerance_hz
+    o.atol_rate = 2.0 * math.pi * s["velocity_tolerance_hz"]
+    o.atol_rate_modal = 2.0 * math.pi * s["modal_velocity_tolerance_hz"]
     o.max_step, o.initial_step = s["max_step"], s["initial_step"]
     if o.initial_step == 0.0 and multibody:
         o.initial_step = 1e-5  # see solver.initial_step

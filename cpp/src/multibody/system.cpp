@@ -1174,9 +1174,11 @@ void MultibodySystem::unknown_kinds(int* kind) const {
   for (Index k = 0; k < size(); ++k) kind[k] = 2;
   for (int b = 0; b < n_bodies(); ++b) {
     const int nq = 7 + n_modes(b);
-    // q = (r, e, q_f), u = (v, w, u_f): e orientation (3), w angular velocity (4)
+    // q = (r, e, q_f), u = (v, w, u_f): e orientation (3), w angular velocity (4), u_f
+    // modal rates (5)
     for (int k = 0; k < block_size(b); ++k)
-      kind[block_[b] + k] = k < nq ? (k >= 3 && k < 7 ? 3 : 0) : (k >= nq + 3 && k < nq + 6 ? 4 : 1);
+      kind[block_[b] + k] = k < nq ? (k >= 3 && k < 7 ? 3 : 0)
+                                   : (k >= nq + 6 ? 5 : (k >= nq + 3 ? 4 : 1));
   }
 }
 

@@ -37,6 +37,7 @@ double kind_rtol(int kind, const SolverOptions& opt) {
 }
 double kind_atol(int kind, const SolverOptions& opt) {
   if (rotation_norm(kind, opt)) return kind == 3 ? opt.atol_rotation : opt.atol_rotation * opt.atol_rate;
+  if (kind == 5) return opt.atol * opt.atol_rate_modal;
   return kind == 1 || kind == 4 ? opt.atol * opt.atol_rate
                                 : (kind == 2 ? opt.atol_multiplier : opt.atol);
 }
@@ -57,7 +58,7 @@ std::vector<double> unknown_atols(const Model& model, const std::vector<int>& ki
 
 // The block norm's blocks follow the position / velocity / multiplier split only: an
 // orientation (3) is position level, an angular rate (4) velocity level.
-int block_kind(int kind) { return kind == 3 ? 0 : (kind == 4 ? 1 : kind); }
+int block_kind(int kind) { return kind == 3 ? 0 : (kind == 4 || kind == 5 ? 1 : kind); }
 
 // Flush-to-zero and denormals-are-zero for the duration of a run. A busbar's static deflection
 // decays exponentially away from the load; kilometres away it reaches subnormal floats, whose
@@ -796,6 +797,7 @@ void SolverOptions::validate() const {
   positive(rtol, "rtol");
   positive(atol, "atol");
   positive(atol_rate, "atol_rate");
+  positive(atol_rate_modal, "atol_rate_modal");
   positive(atol_multiplier, "atol_multiplier");
   nonneg(atol_rotation, "atol_rotation");
   if (error_norm != "max" && error_norm != "rms" && error_norm != "block")

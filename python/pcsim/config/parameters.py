@@ -160,18 +160,27 @@ SOLVER = Section(
             "0.8-0.9x on 1 and 10 km and in the window. "
             "The modal form has no nodal rotations.")),
         Param("velocity_tolerance_hz", float, "Hz", default=100.0, gt=0.0, le=1e6, doc=(
-            "Velocity-level unknowns (every velocity and angular velocity, the busbar's "
-            "deflection and rotation rates, the modal rates) get the absolute tolerance "
-            "atol x 2 pi f: their errors weigh like the position errors of an oscillation at "
-            "f. For content below f the position test binds (a velocity error at angular "
-            "frequency w moves the position by 1 / w of it), above f the velocity test holds "
-            "the positions tighter than atol by f / (its frequency). Default 100 Hz: assumed, "
-            "above the 0-50 Hz band of the evaluation and the spectra, pcsim's rule so far. "
-            "Measured on the study's car (README, Performance), 1000 Hz: 18-45 % fewer steps "
-            "at 80 km/h, about the same at 20 km/h; the contact-force statistics within "
-            "0.04 % of BDF5 references at 80 km/h and 0.18 % at 20 km/h (0.27 % with 100 Hz, "
-            "set by BDF2 on the head's 9 Hz mode); not the default until the rest of the performance figures are "
-            "re-measured with it.")),
+            "Velocity-level unknowns (the bodies' velocities and angular velocities, the "
+            "busbar's deflection and rotation rates, the oscillator's) get the absolute "
+            "tolerance atol x 2 pi f: their errors weigh like the position errors of an "
+            "oscillation at f. For content below f the position test binds (a velocity error "
+            "at angular frequency w moves the position by 1 / w of it); above f the velocity "
+            "test holds the positions tighter than atol, by f / (its frequency). Any f above "
+            "the 0-50 Hz band of the evaluation and the spectra leaves the band to the "
+            "position test; f then sets how tightly content far above it is followed (the "
+            "strip on the contact stiffness, stiff joints). Default 100 Hz: assumed, above "
+            "the band, pcsim's rule. A flexible body's modal rates have their own key, "
+            "solver.modal_velocity_tolerance_hz. Measured (README, Performance, 'The "
+            "velocities' tolerance'), 1000 Hz on the study's car: 18-45 % fewer steps at "
+            "80 km/h, statistics within 0.1 % of converged references; not the default: the "
+            "self-comparisons of the car's window and of the beam's rigid motion then differ "
+            "5-14x more than with 100 Hz. On the oscillator no gain.")),
+        Param("modal_velocity_tolerance_hz", float, "Hz", default=100.0, gt=0.0, le=1e6, doc=(
+            "The same for a flexible body's modal rates: atol x 2 pi f. A mode's content lies "
+            "at its own frequency, above the band, where this test, not the position test, "
+            "holds its deflection. Default 100 Hz (the rule so far): with 1000 Hz the "
+            "flexible pendulum's deflection against the elastica went from 0.57 % to 2.1 % "
+            "of its largest value (tests/python/test_multibody_api.py).")),
         Param("atol_multiplier", float, "-", default=0.0, ge=0.0, doc=(
             "Absolute tolerance of the constraint multipliers and contact forces in Newton's "
             "convergence test (they are out of IDA's error test). 0 = automatic: 1e-6 for the "

@@ -35,7 +35,8 @@ class Component {
   // Kind of each owned unknown for the error weights: 0 position level (m, rad), 1 velocity
   // level (m/s, rad/s), 2 multiplier (out of the error test; weighs only in Newton's
   // convergence test), 3 orientation parameter (a body's Euler parameter), 4 angular velocity
-  // (SolverOptions::atol_rotation). Default: all position level.
+  // (SolverOptions::atol_rotation), 5 a flexible body's modal rate (velocity level, with
+  // SolverOptions::atol_rate_modal). Default: all position level.
   virtual void unknown_kinds(int* kind) const;
   // The lever of each owned unknown (m): the length that turns an error in it into a
   // displacement error, for an unknown whose own unit is not a displacement's (a beam node's

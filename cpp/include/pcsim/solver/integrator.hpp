@@ -17,6 +17,9 @@ struct SolverOptions {
   // errors of an oscillation at atol_rate rad/s (default 2 pi 100 Hz, above the 0-50 Hz band
   // of interest), so that unresolved mesh modes far above it do not dictate the step size.
   double atol_rate = 2 * 3.141592653589793 * 100;
+  // The same for a flexible body's modal rates (kind 5): a mode's content lies at its own
+  // frequency, above the band, where the rate's test is what holds its deflection.
+  double atol_rate_modal = 2 * 3.141592653589793 * 100;
   // Multipliers (constraint reactions in N or N m, and the GGL position multipliers) are left
   // out of IDA's error test; this absolute tolerance only sets how far Newton resolves them.
   // Tied to atol it would demand 1e-10 N of a reaction at tight tolerances, which the
