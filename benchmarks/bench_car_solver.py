@@ -25,8 +25,7 @@ Settings compared (each one run of simulate(), the core's own wall time and stat
              (4/27 l); the default since 2026-12-25) or to atol in rad (the rule before)
   rate-300, rate-1000   velocity-level unknowns held to atol x 2 pi f with f = 300 or 1000 Hz
              (solver.velocity_tolerance_hz; -all: the flexible links' modal rates too,
-             solver.modal_velocity_tolerance_hz)
-             (solver.velocity_tolerance_hz; the default is 100 Hz)
+             solver.modal_velocity_tolerance_hz; the defaults are 100 Hz)
   modal-100  the busbar's modal form (busbar.modal_cutoff_hz = 100), modes below 100 Hz plus
              the static correction; -o5 with BDF orders up to 5
 against a reference at BDF order 5, rtol 1e-8, atol 1e-10, Jacobian reuse off, kept in

@@ -55,10 +55,9 @@ def oscillator_runs(request):
                                    "simulation.t_end": 1.5})
         ref = simulate(cfg.with_overrides({"solver.rtol": 1e-8, "solver.atol": 1e-11}))
         assert ref.ok, ref.message
-        for name, over in (("block", {"solver.error_norm": "block"}),
-                           ("rms", {"solver.error_norm": "rms"}), ("default", {})):
-            if name != "default":
-                over["solver.busbar_rotation_tolerance"] = "unit"
+        unit = {"solver.busbar_rotation_tolerance": "unit"}
+        for name, over in (("block", {**unit, "solver.error_norm": "block"}),
+                           ("rms", {**unit, "solver.error_norm": "rms"}), ("default", {})):
             r = simulate(cfg.with_overrides(over))
             assert r.ok, r.message
             out[name, n_spans] = np.abs(_force_stats(r) / _force_stats(ref) - 1)

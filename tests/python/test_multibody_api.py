@@ -49,7 +49,8 @@ def test_one_source_of_solver_defaults():
     a = solver.options(None, multibody=True, t_end=o.t_end, output_interval=o.output_interval)
     for k in ("rtol", "atol", "atol_multiplier", "max_order", "initial_step", "max_step",
               "max_steps", "error_norm", "delta_cj_setup", "jacobian_reuse_steps",
-              "atol_rotation", "step_hold_min", "lever_tolerances", "atol_rate"):
+              "atol_rotation", "step_hold_min", "lever_tolerances", "atol_rate",
+              "atol_rate_modal"):
         assert getattr(o, k) == getattr(a, k), k
     assert a.max_order == 2 and _core.SolverOptions().max_order == 5  # what the API avoids
     with pytest.raises(ValueError, match="solver: unknown option"):
